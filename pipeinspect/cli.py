@@ -29,6 +29,12 @@ SUBCOMMAND_MODULES = [
 FAILED_OUTCOMES = ("link_lost", "error")  # the run folder is complete, but the run did not fly
 
 
+def run_failed(metrics: dict[str, object]) -> bool:
+    """The run did not fly as it should: a failed outcome, or an exception caught mid-mission
+    (``metrics.error``; the mission went on, but its results cannot be trusted as a clean run)."""
+    return metrics.get("outcome") in FAILED_OUTCOMES or bool(metrics.get("error"))
+
+
 def run_options(args: argparse.Namespace) -> RunOptions:
     """``pipeinspect run``'s flags as the core's typed options (``--record`` checked against the formats)."""
     from pipeinspect.mission.options import RunOptions
@@ -81,8 +87,11 @@ def _run(args: argparse.Namespace) -> int:
     from pipeinspect.mission.progress import summary_line
 
     print(summary_line(metrics, out))
-    if metrics.get("outcome") in FAILED_OUTCOMES:
-        print(f"error: run ended {metrics['outcome']}: {clip(str(metrics.get('error')), 300)}", file=sys.stderr)
+    if run_failed(metrics):
+        # 1, as for any run failure (2 stays for input errors); the run folder is complete either way.
+        how = (f"ended {metrics.get('outcome')}" if metrics.get("outcome") in FAILED_OUTCOMES
+               else f"ended {metrics.get('outcome')} after an error caught mid-mission (see errors.json)")
+        print(f"error: run {how}: {clip(str(metrics.get('error')), 300)}", file=sys.stderr)
         return 1
     return 0
 
