@@ -21,7 +21,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--engine", choices=["local", "ray"], default="local",
                    help="local: a process pool on this machine (default); ray: a Ray cluster (--address)")
     p.add_argument("--address", default=None, help="Ray cluster address ('auto' = this node's cluster)")
-    p.add_argument("--allow-remote", action="store_true", help="allow an --address beyond this host")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow an --address beyond this host; without --address, a local Ray node on Ray's "
+                        "default binding (every interface) instead of loopback")
     p.add_argument("--out", required=True, help="campaign folder (re-run the same command to resume)")
     p.add_argument("--seed", type=flags.SEED, default=None, help="campaign seed (default: the spec's 'seed')")
     p.add_argument("--perception", choices=["oracle", "detector"], default=None,
@@ -46,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     spec = resources.find("campaigns", args.spec)
     opts = CampaignOptions(spec=spec, out=Path(args.out), runs=args.runs,
                            workers=args.workers or os.cpu_count() or 1, engine=args.engine, address=args.address,
+                           allow_remote=args.allow_remote,
                            seed=args.seed, perception=args.perception, progress=not args.quiet,
                            keep_run_files="all" if args.calibrate else None)
     previous = signal.signal(signal.SIGTERM, _stop)  # a kill stops as cleanly as Ctrl-C (summary written)

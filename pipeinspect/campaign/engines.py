@@ -14,6 +14,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -22,6 +23,7 @@ from pipeinspect.campaign.worker import RunTask, build_row, die_with_parent, exe
 
 OnRow = Callable[[dict[str, Any]], None]
 MAX_ATTEMPTS = 2  # a task whose worker process dies twice is recorded as crashed
+RAY_CLUSTER_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"  # Ray's multi-node switch (see _loopback_node)
 
 
 class Engine(Protocol):
@@ -91,12 +93,66 @@ class LocalEngine:
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+@contextmanager
+def _loopback_node(ray_constants: Any) -> Iterator[None]:
+    """While a local Ray node starts: its single-machine mode, whose node address is loopback.
+
+    On Linux Ray replaces a 127.0.0.1 node address by the host's external one (``ray.init``'s
+    ``_node_ip_address`` goes through ``resolve_ip_for_localhost``), and its GCS, raylet and
+    workers then bind every interface. ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` is the switch of
+    the mode Ray uses on Windows and macOS: the node address is loopback and every server binds
+    it. Ray reads the variable once at import (into ``ray_constants.ENABLE_RAY_CLUSTER``), hence
+    both are set; child processes inherit the variable. Both are restored after start-up.
+    """
+    old_env = os.environ.get(RAY_CLUSTER_ENV)
+    old_flag = ray_constants.ENABLE_RAY_CLUSTER
+    os.environ[RAY_CLUSTER_ENV] = "0"
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = old_flag
+        if old_env is None:
+            os.environ.pop(RAY_CLUSTER_ENV, None)
+        else:
+            os.environ[RAY_CLUSTER_ENV] = old_env
+
+
+def exposed_listeners() -> list[str]:
+    """This process tree's sockets bound beyond loopback (none known where /proc cannot tell)."""
+    from pipeinspect.campaign.listening import listeners
+
+    return [str(x) for x in listeners() or [] if not x.loopback]
+
+
 @dataclass
 class RayEngine:
-    """Ray tasks: ``address`` joins a cluster ("auto" = the one on this node); none starts a local one."""
+    """Ray tasks: ``address`` joins a cluster ("auto" = the one on this node); none starts a local
+    one bound to loopback (``allow_remote``: Ray's own default binding, every interface)."""
 
     workers: int = 2
     address: str | None = None
+    allow_remote: bool = False
+
+    def _start_local(self, ray: Any) -> None:
+        kwargs: dict[str, Any] = {"num_cpus": self.workers, "include_dashboard": False, "log_to_driver": False}
+        if self.allow_remote:
+            ray.init(**kwargs)
+            print("warning: --engine ray --allow-remote: the local Ray node listens on every interface "
+                  "(any system that reaches it can run code here)", file=sys.stderr)
+            return
+        from ray._private import ray_constants
+
+        with _loopback_node(ray_constants):
+            ray.init(**kwargs)
+        exposed = exposed_listeners()
+        if exposed:  # a Ray that ignores the switch: refuse rather than serve the network
+            ray.shutdown()
+            from pipeinspect.config.loader import ConfigError
+
+            raise ConfigError(f"--engine ray: the local Ray node listens beyond loopback ({'; '.join(exposed[:4])}); "
+                              "this Ray cannot be confined to 127.0.0.1: use --engine local, or add --allow-remote "
+                              "to accept it")
 
     def run(self, tasks: Iterator[RunTask], on_row: OnRow) -> None:
         try:
@@ -110,12 +166,7 @@ class RayEngine:
             if self.address:
                 ray.init(address=self.address, log_to_driver=False)
             else:
-                # A local node advertises loopback and has no dashboard; Ray's own gRPC servers
-                # (raylet, GCS) still listen on every interface in Ray <= 2.61, hence the warning.
-                ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False,
-                         _node_ip_address="127.0.0.1")
-                print("warning: --engine ray: Ray's raylet and GCS listen on all interfaces (a Ray limitation); "
-                      "use --engine local on an untrusted network", file=sys.stderr)
+                self._start_local(ray)
                 started = True
         try:
             capacity = max(1, int(ray.cluster_resources().get("CPU", self.workers)))
@@ -143,9 +194,9 @@ class RayEngine:
                 ray.shutdown()
 
 
-def make_engine(name: str, workers: int, address: str | None) -> Engine:
+def make_engine(name: str, workers: int, address: str | None, allow_remote: bool = False) -> Engine:
     if name == "ray":
-        return RayEngine(workers, address)
+        return RayEngine(workers, address, allow_remote)
     if address:
         from pipeinspect.config.loader import ConfigError
 

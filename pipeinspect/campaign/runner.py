@@ -35,6 +35,7 @@ class CampaignOptions:
     workers: int = 2
     engine: str = "local"
     address: str | None = None
+    allow_remote: bool = False  # a local Ray node on Ray's default binding (every interface)
     seed: int | None = None
     perception: str | None = None
     progress: bool = True
@@ -142,7 +143,7 @@ class Campaign:
         def on_row(row: dict[str, Any]) -> None:
             bar.update(writer.append(row))
 
-        engine = make_engine(self.opts.engine, self.opts.workers, self.opts.address)
+        engine = make_engine(self.opts.engine, self.opts.workers, self.opts.address, self.opts.allow_remote)
         try:
             engine.run(self._tasks(todo, on_row), on_row)
         finally:
