@@ -27,6 +27,19 @@ class NoDetections:
 
 
 @dataclass
+class InspectionPass:
+    """One inspection pass (a FollowPath over a pipe's stored route), as the run accounts it:
+    commanded at ``commanded_at``, the lead-in done when the vehicle reached the route's first
+    point (``started_at``), ended at ``ended_at``; ``route_m`` long at ``speed`` m/s commanded."""
+
+    commanded_at: float
+    route_m: float
+    speed: float
+    started_at: float | None = None
+    ended_at: float | None = None
+
+
+@dataclass
 class MissionContext:
     """Everything a behaviour may use besides the blackboard.
 
@@ -42,6 +55,7 @@ class MissionContext:
     commands: list[tuple[float, str, Maneuver]] = field(default_factory=list)
     camera_on: bool = False
     camera_sightings: list[Any] = field(default_factory=list)  # CameraSighting, appended by the run loop
+    inspection_passes: list[InspectionPass] = field(default_factory=list)  # appended by the inspection leaf
     stale_after: float = 10.0  # s without a vehicle report → link lost
 
     def __post_init__(self) -> None:

@@ -235,3 +235,36 @@ def judge_outcome(ended: str, failsafe: str | None, pipes: list[dict[str, Any]],
     if short:  # the mission's own reason (its budget) explains the shortfall; alone it is no shortfall
         return Outcome("partial", "; ".join(r for r in (mission_reason, *short) if r))
     return Outcome("completed", None)
+
+
+def inspection_passes(passes: Sequence[Any]) -> dict[str, Any]:
+    """The inspection passes against the straight-line time at the commanded speed.
+
+    A pass is the FollowPath over a pipe's stored route from its first point to its end; the
+    lead-in before it (the approach, a turn after a pop-up, the dive to camera altitude) and
+    the pop-up are counted apart. Totals are over the passes that were flown to the end.
+    """
+    rows: list[dict[str, Any]] = []
+    for p in passes:
+        flown = p.started_at is not None and p.ended_at is not None
+        rows.append({
+            "route_m": round(p.route_m, 1),
+            "speed_mps": p.speed,
+            "straight_line_s": round(p.route_m / p.speed, 1),
+            "lead_in_s": round(p.started_at - p.commanded_at, 1) if p.started_at is not None else None,
+            "pass_s": round(p.ended_at - p.started_at, 1) if flown else None,
+        })
+    done = [r for r in rows if r["pass_s"] is not None]
+    pass_s = sum(r["pass_s"] for r in done) if done else None
+    line_s = sum(r["straight_line_s"] for r in done) if done else None
+    return {
+        "inspection_pass_s": _rounded(pass_s, 1),
+        "inspection_straight_line_s": _rounded(line_s, 1),
+        "inspection_pass_ratio": round(pass_s / line_s, 3) if pass_s is not None and line_s else None,
+        "inspection_lead_in_s": _rounded(sum(r["lead_in_s"] for r in done) if done else None, 1),
+        "inspection_passes": rows,
+    }
+
+
+def _rounded(x: float | None, nd: int) -> float | None:
+    return None if x is None else round(x, nd)

@@ -40,6 +40,7 @@ from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.observer import RunObserver, TickState
 from pipeinspect.perception.history import StateHistory
 from pipeinspect.record.trajectory import TrajectoryWriter
+from pipeinspect.report import timeline
 from pipeinspect.sim.simulator import Simulator
 from pipeinspect.world.world import World
 
@@ -119,6 +120,7 @@ class MissionRun:
         self.sk_since: float | None = None
         self.mission_time: float | None = None
         self.phases_seen: list[str] = []
+        self.phase_timeline: list[timeline.Segment] = []  # the phases over time, pop-ups apart (metrics, report)
         self.path: list[PathSample] = []
         # Truth side of each detection (t, stored north/east, true north/east): outside the mission.
         self.truth_history = StateHistory(maxlen=6000)
@@ -285,6 +287,9 @@ class MissionRun:
         loop.was_lost = lost_now
         if not self.phases_seen or self.phases_seen[-1] != phase:
             self.phases_seen.append(phase)
+        timeline.extend(self.phase_timeline, now,
+                        timeline.phase_label(phase, self.backend.maneuver_state().kind,
+                                             bool(variables.get(keys.FAILSAFE_FIRED))))
         if self.observers:
             self._notify("on_tick", TickState(loop.ticks, now, phase, active, statuses, changed, variables, pending))
         return self._finished(active, now)
@@ -294,6 +299,8 @@ class MissionRun:
         loop = self.loop
         fb, fp, fc = loop.fast
         self.timers = Timers(loop.t_backend + fb, loop.t_perc + fp, loop.t_cam + fc, loop.t_tree)
+        if self.phase_timeline:
+            self.phase_timeline[-1].t1 = self.backend.time
         try:
             metrics = run_metrics(self, wall, loop.ticks)
             self._write_results(metrics)

@@ -13,6 +13,7 @@ from pipeinspect.mission import keys
 from pipeinspect.mission.metrics import (
     detected_length,
     inspection_offset,
+    inspection_passes,
     judge_outcome,
     nav_error,
     per_pipe,
@@ -20,6 +21,7 @@ from pipeinspect.mission.metrics import (
     track_rms,
     tracking_offset,
 )
+from pipeinspect.report import timeline
 
 if TYPE_CHECKING:
     from pipeinspect.mission.run import MissionRun
@@ -91,6 +93,9 @@ def run_metrics(run: MissionRun, wall: float, ticks: int) -> dict[str, Any]:
         "outcome": judged.outcome,
         "outcome_reason": judged.reason,
         "phases": phases,
+        # The phases over time, a GPS pop-up its own segment (whichever phase it flew in).
+        "phase_timeline": [[s.value, round(s.t0, 2), round(s.t1, 2)] for s in run.phase_timeline],
+        "phase_durations_s": timeline.durations(run.phase_timeline),
         "stored_positions": int(len(positions)),
         "detections": len(run.perception.all_detections),
         "ticks": ticks,
@@ -102,6 +107,7 @@ def run_metrics(run: MissionRun, wall: float, ticks: int) -> dict[str, Any]:
                               "camera": round(t.camera, 3), "tree": round(t.tree, 3)},
         "error": run.error,
     }
+    metrics.update(inspection_passes(run.ctx.inspection_passes))
     metrics.update(run.lag.metrics())
     if run.faults is not None:
         metrics["first_fault_time_s"] = run.faults.first_fault_time()

@@ -26,6 +26,7 @@ from pipeinspect.report.page import (
     png_data_uri,
     polyline,
 )
+from pipeinspect.report.timeline import Segment, extend
 
 if TYPE_CHECKING:
     from pipeinspect.mission.run import MissionRun
@@ -34,15 +35,6 @@ MAX_THUMBS = 12
 THUMB_WIDTH = 160
 MAX_MAP_POINTS = 4000
 BRANCH_ROOT = "priorities"
-
-
-@dataclass
-class Segment:
-    """A stretch of simulated time during which ``value`` held."""
-
-    t0: float
-    t1: float
-    value: str
 
 
 @dataclass
@@ -73,17 +65,15 @@ class ReportCollector(RunObserver):
     """Collects the timeline and thumbnails during the run; writes report.html at the end."""
 
     branches: list[Segment] = field(default_factory=list)
-    phases: list[Segment] = field(default_factory=list)
+    phases: list[Segment] = field(default_factory=list)  # the run's phase timeline, taken at the end
     maneuvers: list[Segment] = field(default_factory=list)
     thumbs: list[Thumb] = field(default_factory=list)
     thumb_every: float = 20.0  # s between kept thumbnails; doubles when they would exceed MAX_THUMBS
     _next_thumb: float = -1.0
 
     def on_tick(self, run: MissionRun, state: TickState) -> None:
-        phase = "fail-safe" if state.variables.get("failsafeFired") else state.phase
-        _extend(self.phases, state.t, phase)
-        _extend(self.maneuvers, state.t, run.backend.maneuver_state().kind)
-        _extend(self.branches, state.t, " › ".join(active_branch(run.root, state.active)) or "-")
+        extend(self.maneuvers, state.t, run.backend.maneuver_state().kind)
+        extend(self.branches, state.t, " › ".join(active_branch(run.root, state.active)) or "-")
 
     def on_camera(self, run: MissionRun, t: float, frame: Any) -> None:
         if t < self._next_thumb:
@@ -97,19 +87,11 @@ class ReportCollector(RunObserver):
 
     def on_end(self, run: MissionRun, metrics: dict[str, Any]) -> None:
         end = run.backend.time
-        for segs in (self.phases, self.maneuvers, self.branches):
+        for segs in (self.maneuvers, self.branches):
             if segs:
                 segs[-1].t1 = end
+        self.phases = list(run.phase_timeline)  # the run's, as its metrics count it (pop-ups apart)
         write_run_report(run, metrics, self)
-
-
-def _extend(segs: list[Segment], t: float, value: str) -> None:
-    if segs and segs[-1].value == value:
-        segs[-1].t1 = t
-    else:
-        if segs:
-            segs[-1].t1 = t
-        segs.append(Segment(t, t, value))
 
 
 # -- the page ----------------------------------------------------------------------------------------

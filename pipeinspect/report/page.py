@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 MANEUVER_COLOURS = {"rows": "#e6b800", "goto": "#2ca02c", "follow_reference": "#1f4fd6", "station_keeping": "#7f7f7f",
                     "popup": "#9467bd", "follow_path": "#17becf", "none": "#bbbbbb", "inspection": "#d62ad6"}
 PHASE_COLOURS = {"search": "#e6b800", "track": "#1f4fd6", "inspect": "#d62ad6", "end": "#7f7f7f",
-                 "fail-safe": "#d62728"}
+                 "popup": "#9467bd", "fail-safe": "#d62728"}
 PALETTE = ["#3a7ca5", "#e07a1f", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22",
            "#7f7f7f"]
 

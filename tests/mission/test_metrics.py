@@ -12,11 +12,13 @@ import pytest
 
 from pipeinspect.config import load_scenario
 from pipeinspect.config.loader import ConfigError
+from pipeinspect.mission.context import InspectionPass
 from pipeinspect.mission.metrics import (
     ImagedPipe,
     PathSample,
     StoredPoint,
     detected_length,
+    inspection_passes,
     judge_outcome,
     nav_error,
     per_pipe,
@@ -24,6 +26,7 @@ from pipeinspect.mission.metrics import (
     tracking_offset,
 )
 from pipeinspect.mission.run import MissionRun, RunOptions
+from pipeinspect.report.timeline import Segment, durations, extend, phase_label
 from pipeinspect.world.bathymetry import Bathymetry
 from pipeinspect.world.world import World
 from tests.conftest import make_scenario
@@ -170,3 +173,30 @@ def test_a_grid_seabed_runs_a_mission(tmp_path: Path) -> None:
     assert scenario.mission.survey_altitude == scenario.mission.tracking_altitude
     alt = [float(r["altitude"]) for r in rows if r["maneuver"] in ("rows", "follow_reference", "follow_path") and float(r["time"]) > 200.0]
     assert alt and abs(float(np.median(alt)) - scenario.mission.survey_altitude) < 1.0
+
+
+def test_phase_timeline_splits_the_pop_up_and_the_fail_safe_off() -> None:
+    segs: list[Segment] = []
+    for t, phase, kind, fired in ((1, "track", "follow_reference", False), (5, "inspect", "goto", False),
+                                  (6, "inspect", "popup", False), (20, "inspect", "popup", False),
+                                  (21, "inspect", "follow_path", False), (50, "inspect", "follow_path", True),
+                                  (60, "end", "station_keeping", True)):
+        extend(segs, t, phase_label(phase, kind, fired))
+    assert [(s.value, s.t0, s.t1) for s in segs] == [
+        ("track", 1, 5), ("inspect", 5, 6), ("popup", 6, 21), ("inspect", 21, 50), ("fail-safe", 50, 60)]
+    assert durations(segs) == {"track": 4, "inspect": 30, "popup": 15, "fail-safe": 10}
+
+
+def test_inspection_passes_against_the_straight_line() -> None:
+    passes = [InspectionPass(100.0, 300.0, 1.0, started_at=150.0, ended_at=480.0),
+              InspectionPass(600.0, 200.0, 0.8, started_at=640.0, ended_at=900.0),
+              InspectionPass(1000.0, 100.0, 1.0, started_at=1020.0)]  # interrupted: not in the totals
+    m = inspection_passes(passes)
+    assert m["inspection_pass_s"] == 330.0 + 260.0
+    assert m["inspection_straight_line_s"] == 300.0 + 250.0
+    assert m["inspection_pass_ratio"] == round(590.0 / 550.0, 3)
+    assert m["inspection_lead_in_s"] == 50.0 + 40.0
+    assert [p["pass_s"] for p in m["inspection_passes"]] == [330.0, 260.0, None]
+    assert m["inspection_passes"][2]["lead_in_s"] == 20.0
+    none = inspection_passes([])
+    assert none["inspection_pass_s"] is None and none["inspection_pass_ratio"] is None

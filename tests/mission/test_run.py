@@ -42,6 +42,30 @@ def test_default_mission_inspects_the_pipe_end_to_end(default_run):
         assert (out / name).stat().st_size > 0, name
 
 
+def test_pop_up_is_its_own_phase_and_the_pass_is_timed_against_the_straight_line(default_run):
+    out, m = default_run
+    timeline, durations = m["phase_timeline"], m["phase_durations_s"]
+    # The default scenario pops up before the inspection: inside the tree's inspect phase.
+    labels = [seg[0] for seg in timeline]
+    assert "popup" in labels and labels.index("popup") > labels.index("inspect")
+    assert all(a[2] == b[1] for a, b in zip(timeline, timeline[1:], strict=False))  # contiguous, no gap
+    assert sum(durations.values()) == pytest.approx(timeline[-1][2] - timeline[0][1], abs=0.1)
+    rows = list(csv.DictReader((out / "trajectory.csv").open()))
+    popup_s = sum(1 for r in rows if r["maneuver"] == "popup")  # 1 Hz rows
+    assert durations["popup"] == pytest.approx(popup_s, abs=3.0)
+    # The pass (first route point to end) against route length / commanded speed; the lead-in apart.
+    (p,) = m["inspection_passes"]
+    assert p["pass_s"] == m["inspection_pass_s"] and p["straight_line_s"] == m["inspection_straight_line_s"]
+    assert p["speed_mps"] == load_scenario(out / "config.yaml").mission.inspection_speed
+    assert p["route_m"] >= 0.95 * m["pipes"][0]["length_m"]
+    assert 0.9 <= m["inspection_pass_ratio"] <= 1.1
+    follow_path_s = sum(1 for r in rows if r["maneuver"] == "follow_path" and float(r["time"]) > timeline[0][1]
+                        and any(seg[0] == "inspect" and seg[1] <= float(r["time"]) < seg[2] for seg in timeline))
+    assert p["lead_in_s"] + p["pass_s"] == pytest.approx(follow_path_s, abs=3.0)
+    assert durations["inspect"] + durations["popup"] == pytest.approx(
+        sum(seg[2] - seg[1] for seg in timeline if seg[0] in ("inspect", "popup")), abs=0.1)
+
+
 def test_run_folder_contents_are_consistent(default_run):
     out, m = default_run
     assert json.loads((out / "metrics.json").read_text()) == m

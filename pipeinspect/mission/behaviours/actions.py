@@ -28,7 +28,7 @@ from pipeinspect.guidance.maneuvers import (
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.base import PHASE_VAR, REVERSED_VAR, STATUS_VAR, MissionLeaf
 from pipeinspect.mission.budget import budget_short
-from pipeinspect.mission.context import MissionContext
+from pipeinspect.mission.context import InspectionPass, MissionContext
 from pipeinspect.mission.tracker import PipeTracker
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.abstraction import Outcome, Value, Variable
@@ -599,6 +599,7 @@ class InspectSegments(ManeuverLeaf):
         self._camera_at = -math.inf
         self._progress = 0.0  # m along the route flown so far
         self._lead_in = 0.0
+        self._pass: InspectionPass | None = None
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -622,6 +623,8 @@ class InspectSegments(ManeuverLeaf):
             self._fixing = True
             return self.running()
         if len(waypoints) < 2 or (self._commanded_at is not None and self.done()):
+            if self._pass is not None:
+                self._pass.ended_at = self.now()
             self.ctx.camera_on = False
             self.set(keys.PHASE, keys.Phase.END)
             return Status.SUCCESS
@@ -636,6 +639,9 @@ class InspectSegments(ManeuverLeaf):
             lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
             self._route = [lead, *waypoints]
             self._lead_in, self._progress = lead_in, 0.0
+            if self._pass is None:  # a re-issue after a failure is the same pass
+                self._pass = InspectionPass(self.now(), _length(waypoints), self.ctx.params.inspection_speed)
+                self.ctx.inspection_passes.append(self._pass)
             self._issue(state, 0.0)
             return self.running()
         self._measure(state)
@@ -665,6 +671,8 @@ class InspectSegments(ManeuverLeaf):
             self.ctx.camera_sightings.clear()
             return
         self._progress = max(self._progress, arc)
+        if self._pass is not None and self._pass.started_at is None and self._progress >= self._lead_in:
+            self._pass.started_at = self.now()  # the route's first point: the pass proper begins
         if self._progress < self._lead_in:
             self.ctx.camera_sightings.clear()
             return
@@ -785,6 +793,11 @@ def _project(route: Sequence[tuple[float, float]], p: tuple[float, float],
             best = (arc0 + t, -rn * ue + re * un, dist)
         arc0 += seg
     return best
+
+
+def _length(route: Sequence[tuple[float, float]]) -> float:
+    """The route's length (m)."""
+    return sum(math.dist(a, b) for a, b in zip(route, route[1:], strict=False))
 
 
 def _normal_at(route: Sequence[tuple[float, float]], arc: float) -> tuple[float, float]:
