@@ -29,8 +29,9 @@ if TYPE_CHECKING:
 
 # Hz of simulated time per stream. Chosen so that streaming costs <= 10 % of a full-fidelity run's
 # wall time (bench/bench_live.py), which flies at over 100x real time: a viewer sees more than enough.
-RATES = {"pose": 5.0, "scene": 0.2, "waterfall": 0.2, "camera": 2.0, "metrics": 0.1, "static": 1 / 60.0,
-         "tree": 0.2, "blackboard": 0.2}
+# The vehicle moves in 3D at "pose" (/tf); the map's fix, the images and the scene are slower.
+RATES = {"pose": 2.0, "fix": 1.0, "scene": 0.2, "waterfall": 0.1, "camera": 1.0, "metrics": 0.1,
+         "static": 1 / 60.0, "tree": 0.2, "blackboard": 0.2}
 WATERFALL_PINGS = 300  # rows of the streamed waterfall window (30 s at 10 pings/s: windows overlap)
 WATERFALL_COLS = 300  # columns it is resampled to (port | starboard)
 TRAIL_POINTS = 300  # vehicle trail kept in the scene (thinned by 2 when full; the vehicle itself rides on /tf)
@@ -166,17 +167,18 @@ class LiveView(RunObserver):
         a = time.thread_time()
         m = self.fg.messages
         ts, ns = self._stamp(t)
-        lat, lon = self.frame.latlon(est.north, est.east)
-        self.ch["/vehicle/fix"].log(m.LocationFix(
-            timestamp=ts, frame_id="base_link", latitude=lat, longitude=lon, altitude=-est.depth,
-            heading=math.degrees(est.psi) % 360.0), log_time=ns)
+        if self.every["fix"].due(t):
+            lat, lon = self.frame.latlon(est.north, est.east)
+            self.ch["/vehicle/fix"].log(m.LocationFix(
+                timestamp=ts, frame_id="base_link", latitude=lat, longitude=lon, altitude=-est.depth,
+                heading=math.degrees(est.psi) % 360.0), log_time=ns)
+            self.sent["/vehicle/fix"] += 1
         # ENU: x east, y north, z up; yaw from east anticlockwise; body FLU
         q = _quat_rpy(truth.phi, -truth.theta, math.pi / 2 - truth.psi)
         self.ch["/tf"].log(m.FrameTransform(
             timestamp=ts, parent_frame_id="map", child_frame_id="base_link",
             translation=m.Vector3(x=truth.east, y=truth.north, z=-truth.depth),
             rotation=m.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])), log_time=ns)
-        self.sent["/vehicle/fix"] += 1
         self.sent["/tf"] += 1
         if not self.trail or t - self.trail[-1][0] >= self.trail_every:
             self.trail.append((t, truth.east, truth.north))
@@ -282,15 +284,26 @@ class LiveView(RunObserver):
 
         if not hasattr(self, "_samples"):
             self._samples = exposed_samples(run.world)
-        pos = run.stored_positions()
-        detected = 0.0
-        if len(pos) and len(self._samples):
-            d, _ = cKDTree(pos).query(self._samples)
-            detected = float(np.count_nonzero(d <= DETECTED_WITHIN) * BIN)
+        pos = self._positions(run)
+        key = _positions_key(pos)
+        if key != getattr(self, "_detected_key", ()):  # the look-up only when the positions moved
+            detected = 0.0
+            if len(pos) and len(self._samples):
+                d, _ = cKDTree(pos).query(self._samples)
+                detected = float(np.count_nonzero(d <= DETECTED_WITHIN) * BIN)
+            self._detected_key, self._detected = key, detected
+        detected = self._detected
         return {"t": round(t, 2), "battery_pct": _plain(run.backend.fuel_level()), "stored_positions": len(pos),
                 "detections": len(run.perception.all_detections), "pipe_length_detected_m": round(detected, 1),
                 "pipe_length_imaged_m": round(run.imaged.length(run.world), 1),
                 "pipe_length_exposed_m": round(len(self._samples) * BIN, 1), "phases": list(run.phases_seen)}
+
+    def _positions(self, run: MissionRun) -> np.ndarray:
+        """The stored pipe positions, made once per tick for the scene and the metrics alike."""
+        t = run.backend.time
+        if getattr(self, "_pos_t", None) != t:
+            self._pos, self._pos_t = run.stored_positions(), t
+        return self._pos
 
     def _json(self, topic: str, ns: int, msg: dict[str, Any]) -> None:
         self.ch[topic].log(msg, log_time=ns)
@@ -331,15 +344,20 @@ class LiveView(RunObserver):
     def _mission_scene(self, run: MissionRun, ts: Any, ns: int) -> None:
         """The pipe as known so far (stored positions), the vehicle's trail and the vehicle."""
         m = self.fg.messages
-        pos = run.stored_positions()
+        pos = self._positions(run)
+        key = _positions_key(pos)
+        changed = key != getattr(self, "_pos_key", None)
+        self._pos_key = key
         entities = []
-        if len(pos):
+        if len(pos) and changed:  # the pipe as known is rebuilt only when the stored positions moved
             sel = pos[:: max(1, math.ceil(len(pos) / PIPE_POINTS))]
             z = 0.3 - np.asarray(run.world.bathymetry.depth(sel[:, 0], sel[:, 1]), dtype=float)
             pts = [m.Point3(x=float(e), y=float(n), z=float(h)) for (n, e), h in zip(sel, z, strict=True)]
-            entities.append(m.SceneEntity(timestamp=ts, frame_id="map", id="pipe_known", lines=[
+            self._pipe_entity = m.SceneEntity(timestamp=ts, frame_id="map", id="pipe_known", lines=[
                 m.LinePrimitive(type=m.LinePrimitiveLineType.LineStrip, points=pts, thickness=4.0, scale_invariant=True,
-                                color=m.Color(r=0.0, g=0.69, b=0.31, a=1.0))]))
+                                color=m.Color(r=0.0, g=0.69, b=0.31, a=1.0))])
+        if len(pos):
+            entities.append(self._pipe_entity)
         if len(self.trail) >= 2:
             truth = run.backend.sensor_pose()
             tz = -(truth.depth if truth is not None else 0.0)
@@ -356,7 +374,7 @@ class LiveView(RunObserver):
                              color=m.Color(r=1.0, g=0.85, b=0.0, a=1.0))]))
         self.ch["/scene/mission"].log(m.SceneUpdate(entities=entities), log_time=ns)
         self.sent["/scene/mission"] += 1
-        self._geojson(run, pos, ns)
+        self._geojson(run, pos, ns, changed)
 
     def _trail_points(self, m: Any) -> list[Any]:
         """The trail as Point3s at z = 0, each made once (the line is drawn at the vehicle's depth)."""
@@ -368,25 +386,26 @@ class LiveView(RunObserver):
         self._trail_cache = cache
         return [p for _, p in cache]
 
-    def _geojson(self, run: MissionRun, pos: np.ndarray, ns: int) -> None:
-        """For the Map panel: the survey area and the pipe as known so far, in WGS84."""
-        f = self.frame
-
-        def ll(n: float, e: float) -> list[float]:
-            lat, lon = f.latlon(n, e)
-            return [round(lon, 7), round(lat, 7)]
-
-        if not hasattr(self, "_survey_ll"):
-            self._survey_ll = [ll(y, x) for x, y in _survey_corners(run.scenario)]
-        feats: list[dict[str, Any]] = [{"type": "Feature", "properties": {"name": "survey area", "style": {"color": "#e6b800"}},
-                                        "geometry": {"type": "LineString", "coordinates": self._survey_ll}}]
-        if len(pos) >= 2:
-            sel = pos[:: max(1, math.ceil(len(pos) / MAP_POINTS))]
-            feats.append({"type": "Feature", "properties": {"name": "pipe as known", "style": {"color": "#00b050"}},
-                          "geometry": {"type": "LineString", "coordinates": [ll(n, e) for n, e in sel]}})
-        self.ch["/map/geojson"].log(self.fg.messages.GeoJson(
-            geojson=json.dumps({"type": "FeatureCollection", "features": feats})), log_time=ns)
+    def _geojson(self, run: MissionRun, pos: np.ndarray, ns: int, changed: bool = True) -> None:
+        """For the Map panel: the survey area and the pipe as known so far, in WGS84 (the text
+        made again only when the stored positions moved; re-sent as it is for late viewers)."""
+        if changed or not hasattr(self, "_geojson_text"):
+            feats: list[dict[str, Any]] = [
+                {"type": "Feature", "properties": {"name": "survey area", "style": {"color": "#e6b800"}},
+                 "geometry": {"type": "LineString",
+                              "coordinates": self._lonlat(np.array([(n, e) for e, n in _survey_corners(run.scenario)]))}}]
+            if len(pos) >= 2:
+                sel = pos[:: max(1, math.ceil(len(pos) / MAP_POINTS))]
+                feats.append({"type": "Feature", "properties": {"name": "pipe as known", "style": {"color": "#00b050"}},
+                              "geometry": {"type": "LineString", "coordinates": self._lonlat(sel)}})
+            self._geojson_text = json.dumps({"type": "FeatureCollection", "features": feats})
+        self.ch["/map/geojson"].log(self.fg.messages.GeoJson(geojson=self._geojson_text), log_time=ns)
         self.sent["/map/geojson"] += 1
+
+    def _lonlat(self, ne: np.ndarray) -> list[list[float]]:
+        """[[lon, lat], …] degrees of local (north, east) rows, in one vectorised conversion."""
+        lat, lon = self.frame.to_latlon(ne[:, 0], ne[:, 1])
+        return [[round(float(x), 7), round(float(y), 7)] for x, y in zip(lon, lat, strict=True)]
 
     def _waterfall(self, run: MissionRun, ts: Any, ns: int) -> None:
         """The last pings, newest at the bottom, and the detector's boxes in that image's pixels."""
@@ -417,6 +436,13 @@ class LiveView(RunObserver):
                                             outline_color=m.Color(r=0.0, g=1.0, b=1.0, a=1.0)))
         self.ch["/sss/detections"].log(m.ImageAnnotations(timestamp=ts, points=boxes), log_time=ns)
         self.sent["/sss/detections"] += 1
+
+
+def _positions_key(pos: np.ndarray) -> tuple[float, ...] | None:
+    """Cheap identity of the stored positions: their count, first and last (a fix moves them all)."""
+    if not len(pos):
+        return None
+    return (float(len(pos)), *map(float, pos[0]), *map(float, pos[-1]))
 
 
 def _jpeg(img: np.ndarray, quality: int) -> bytes:

@@ -116,7 +116,7 @@ def test_recorded_mcap_has_the_live_channels(tmp_path):
     assert got == {t: s for t, s in TOPICS.items() if t not in SONAR_TOPICS | {"/camera/image"}}
     counts = summary.statistics.channel_message_counts
     by_topic = {ch.topic: counts.get(cid, 0) for cid, ch in summary.channels.items()}
-    assert 550 <= by_topic["/vehicle/fix"] <= 650  # 5 Hz of simulated time over 120 s
+    assert 110 <= by_topic["/vehicle/fix"] <= 130 and 220 <= by_topic["/tf"] <= 260  # 1 Hz and 2 Hz of sim time, 120 s
     assert by_topic["/tree/status"] >= 24 and by_topic["/blackboard"] >= 22
 
 
