@@ -75,6 +75,10 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigError(f"{args.scenario}: has a fixed 'plan:', which flies in the simulator without a tree; "
                               f"{', '.join(unsupported)} cannot apply (remove 'plan:' to fly the mission)")
     out = flags.output_dir(args.out)
+    if options.record:  # before anything is written there (the live view's MCAP included)
+        from pipeinspect.mission.recording import check_recording_free
+
+        check_recording_free(out, options.record, scenario, options.seed)
     if scenario.plan:
         from pipeinspect.mission.plan_run import run_plan
 

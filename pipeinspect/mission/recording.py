@@ -8,11 +8,15 @@ altimeter, sampled at the simulation step (the fastest rate the simulator resolv
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from pipeinspect.config.errors import ConfigError
+from pipeinspect.config.scenario import Scenario
 from pipeinspect.record import CameraInfo, Recorder
+from pipeinspect.record.sinks import existing_recording
 from pipeinspect.sensors.altimeter import Altimeter
 from pipeinspect.sensors.camera import LABELS
 from pipeinspect.sensors.imu import Imu
@@ -20,6 +24,18 @@ from pipeinspect.vehicle.state import VehicleState
 
 if TYPE_CHECKING:
     from pipeinspect.mission.run import MissionRun
+
+
+def recording_names(scenario: Scenario, seed: int) -> dict[str, str]:
+    """The MIMIR dataset / sequence / track / vehicle names of a run's recording."""
+    return {"dataset": "pipeinspect", "sequence": scenario.name, "track": f"seed{seed}", "vehicle": "lauv"}
+
+
+def check_recording_free(out: Path, formats: frozenset[str], scenario: Scenario, seed: int) -> None:
+    """Refuse, before the run writes anything, to record over an earlier recording in ``out``."""
+    why = existing_recording(out, formats, **recording_names(scenario, seed))
+    if why is not None:
+        raise ConfigError(f"--record: {why} (an earlier recording in {out}); use a fresh --out, or remove it")
 
 
 class RunRecorder:
@@ -36,9 +52,10 @@ class RunRecorder:
         step_rate = 1.0 / self.dt
         info = CameraInfo(sc.sensors.camera.width, sc.sensors.camera.height, np.asarray(cam.K), np.asarray(cam.T_BS),
                           sc.sensors.camera.rate_hz)
+        names = recording_names(sc, run.opt.seed)
         self.rec = Recorder.open(
-            run.out, set(run.opt.record), dataset="pipeinspect", sequence=sc.name, track=f"seed{run.opt.seed}",
-            vehicle="lauv", camera=info, imu_noise=self.imu.noise.sensor_yaml() if hasattr(self.imu, "noise") else {},
+            run.out, set(run.opt.record), dataset=names["dataset"], sequence=names["sequence"], track=names["track"],
+            vehicle=names["vehicle"], camera=info, imu_noise=self.imu.noise.sensor_yaml() if hasattr(self.imu, "noise") else {},
             sss_info={"range_m": sc.sensors.sidescan.range, "samples_per_side": sc.sensors.sidescan.samples_per_side,
                       "frequency_khz": sc.sensors.sidescan.frequency_khz},
             rates={"camera": sc.sensors.camera.rate_hz, "imu": step_rate, "pose": step_rate, "altimeter": step_rate,

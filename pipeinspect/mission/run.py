@@ -87,6 +87,10 @@ class MissionRun:
         self.scenario = scenario
         self.opt = options
         self.out = options.out
+        if options.record:
+            from pipeinspect.mission.recording import check_recording_free
+
+            check_recording_free(self.out, options.record, scenario, options.seed)
         self.out.mkdir(parents=True, exist_ok=True)
         dump_scenario(scenario, self.out / "config.yaml")
         seeds = np.random.SeedSequence(options.seed).spawn(4)

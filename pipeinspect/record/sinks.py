@@ -45,6 +45,22 @@ class Job:
     args: tuple[Any, ...]
 
 
+def existing_recording(out_dir: Path, formats: frozenset[str] | set[str], dataset: str, sequence: str, track: str,
+                       vehicle: str) -> str | None:
+    """What a recording of ``formats`` into ``out_dir`` would overwrite, in words (None: nothing).
+    The paths are :class:`RecordingSpec`'s."""
+    out_dir = Path(out_dir)
+    bag, xtf = out_dir / "rosbag2", out_dir / "sidescan.xtf"
+    if "rosbag" in formats and bag.exists():
+        return f"bag {bag} exists already"
+    if "xtf" in formats and xtf.exists():
+        return f"XTF file {xtf} exists already"
+    mimir = out_dir / "mimir" / dataset / sequence / track / vehicle
+    if "mimir" in formats and mimir.exists() and (not mimir.is_dir() or any(mimir.iterdir())):
+        return f"MIMIR folder {mimir} exists and is not empty"
+    return None
+
+
 @dataclass(frozen=True)
 class RecordingSpec:
     """Everything needed to create the sinks; plain data so it can be pickled to the writer process."""
@@ -87,13 +103,9 @@ class RecordingSpec:
             raise ValueError(f"record formats must be among {sorted(FORMATS)}, got {sorted(unknown)}")
         if not self.formats:
             raise ValueError("record formats is empty: nothing to record")
-        if self.bag_dir is not None and self.bag_dir.exists():
-            raise FileExistsError(f"bag {self.bag_dir} exists already, not overwriting")
-        if self.xtf_path is not None and self.xtf_path.exists():
-            raise FileExistsError(f"XTF file {self.xtf_path} exists already, not overwriting")
-        m = self.mimir_dir
-        if m is not None and m.exists() and any(m.iterdir()):
-            raise FileExistsError(f"MIMIR folder {m} exists and is not empty, not overwriting")
+        why = existing_recording(self.out_dir, self.formats, self.dataset, self.sequence, self.track, self.vehicle)
+        if why is not None:
+            raise FileExistsError(f"{why}, not overwriting")
 
     def make_sinks(self) -> list[Sink]:
         self.check()

@@ -62,3 +62,20 @@ def test_campaign_counts_a_run_with_metrics_error_as_an_error(tmp_path: Path) ->
     row = build_row(task, run_dir, "ok", None, None, 1.0, 1.0)
     assert row["status"] == "error" and not row["success"]
     assert "OverflowError" in row["failure"] and "tb" in row["traceback"]
+
+
+def test_record_into_an_earlier_recording_is_one_error_line_exit_2(tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    argv = ["run", str(SHORT), "--seed", "1", "--out", str(out), "--quiet", "--no-images", "--perception", "oracle",
+            "--max-time", "20", "--record", "rosbag"]
+    assert main(argv) == 0, capsys.readouterr().err
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.is_file()}
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: --record: bag ") and "rosbag2" in lines[0]
+    assert "Traceback" not in err and "internal error" not in err
+    # refused before the run wrote anything: the earlier run's files are untouched
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.is_file()} == before
