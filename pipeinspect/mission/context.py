@@ -30,13 +30,17 @@ class NoDetections:
 class InspectionPass:
     """One inspection pass (a FollowPath over a pipe's stored route), as the run accounts it:
     commanded at ``commanded_at``, the lead-in done when the vehicle reached the route's first
-    point (``started_at``), ended at ``ended_at``; ``route_m`` long at ``speed`` m/s commanded."""
+    point (``started_at``), ended at ``ended_at``; ``route`` flown at ``speed`` m/s commanded."""
 
     commanded_at: float
-    route_m: float
+    route: tuple[tuple[float, float], ...]  # the route's points (local north, east m), lead-in excluded
     speed: float
     started_at: float | None = None
     ended_at: float | None = None
+
+    @property
+    def route_m(self) -> float:
+        return sum(math.dist(a, b) for a, b in zip(self.route, self.route[1:], strict=False))
 
 
 @dataclass

@@ -237,33 +237,65 @@ def judge_outcome(ended: str, failsafe: str | None, pipes: list[dict[str, Any]],
     return Outcome("completed", None)
 
 
-def inspection_passes(passes: Sequence[Any]) -> dict[str, Any]:
+def inspection_passes(passes: Sequence[Any], current: tuple[float, float] = (0.0, 0.0)) -> dict[str, Any]:
     """The inspection passes against the straight-line time at the commanded speed.
 
     A pass is the FollowPath over a pipe's stored route from its first point to its end; the
     lead-in before it (the approach, a turn after a pop-up, the dive to camera altitude) and
-    the pop-up are counted apart. Totals are over the passes that were flown to the end.
+    the pop-up are counted apart. ``straight_line_s`` is the route's length / the commanded
+    (through-water) speed; ``with_current_s`` is the same line flown in the scenario's water
+    current (north, east m/s): along each leg the ground speed is the current's along-leg part
+    plus the speed left after crabbing against its cross part. Totals are over the passes
+    that were flown to the end.
     """
     rows: list[dict[str, Any]] = []
     for p in passes:
         flown = p.started_at is not None and p.ended_at is not None
+        with_current = _line_time(p.route, p.speed, current)
         rows.append({
             "route_m": round(p.route_m, 1),
             "speed_mps": p.speed,
             "straight_line_s": round(p.route_m / p.speed, 1),
+            "with_current_s": _rounded(with_current, 1),
             "lead_in_s": round(p.started_at - p.commanded_at, 1) if p.started_at is not None else None,
             "pass_s": round(p.ended_at - p.started_at, 1) if flown else None,
         })
     done = [r for r in rows if r["pass_s"] is not None]
-    pass_s = sum(r["pass_s"] for r in done) if done else None
-    line_s = sum(r["straight_line_s"] for r in done) if done else None
+
+    def total(key: str) -> float | None:
+        values = [r[key] for r in done]
+        return round(sum(values), 1) if values and None not in values else None
+
+    pass_s, line_s, current_s = total("pass_s"), total("straight_line_s"), total("with_current_s")
     return {
-        "inspection_pass_s": _rounded(pass_s, 1),
-        "inspection_straight_line_s": _rounded(line_s, 1),
+        "inspection_pass_s": pass_s,
+        "inspection_straight_line_s": line_s,
         "inspection_pass_ratio": round(pass_s / line_s, 3) if pass_s is not None and line_s else None,
-        "inspection_lead_in_s": _rounded(sum(r["lead_in_s"] for r in done) if done else None, 1),
+        "inspection_with_current_s": current_s,
+        "inspection_pass_ratio_current": round(pass_s / current_s, 3) if pass_s is not None and current_s else None,
+        "inspection_lead_in_s": total("lead_in_s"),
         "inspection_passes": rows,
     }
+
+
+def _line_time(route: Sequence[tuple[float, float]], speed: float, current: tuple[float, float]) -> float | None:
+    """Seconds to fly ``route`` at ``speed`` through water moving at ``current`` (None: a leg the
+    current makes impossible to hold)."""
+    t = 0.0
+    for (an, ae), (bn, be) in zip(route, route[1:], strict=False):
+        seg = math.hypot(bn - an, be - ae)
+        if seg < 1e-9:
+            continue
+        un, ue = (bn - an) / seg, (be - ae) / seg
+        along = current[0] * un + current[1] * ue
+        cross = -current[0] * ue + current[1] * un
+        if abs(cross) >= speed:
+            return None
+        ground = along + math.sqrt(speed * speed - cross * cross)
+        if ground <= 0.0:
+            return None
+        t += seg / ground
+    return t
 
 
 def _rounded(x: float | None, nd: int) -> float | None:

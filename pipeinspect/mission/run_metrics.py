@@ -107,7 +107,7 @@ def run_metrics(run: MissionRun, wall: float, ticks: int) -> dict[str, Any]:
                               "camera": round(t.camera, 3), "tree": round(t.tree, 3)},
         "error": run.error,
     }
-    metrics.update(inspection_passes(run.ctx.inspection_passes))
+    metrics.update(inspection_passes(run.ctx.inspection_passes, (scenario.current.north, scenario.current.east)))
     metrics.update(run.lag.metrics())
     if run.faults is not None:
         metrics["first_fault_time_s"] = run.faults.first_fault_time()

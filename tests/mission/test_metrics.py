@@ -188,15 +188,24 @@ def test_phase_timeline_splits_the_pop_up_and_the_fail_safe_off() -> None:
 
 
 def test_inspection_passes_against_the_straight_line() -> None:
-    passes = [InspectionPass(100.0, 300.0, 1.0, started_at=150.0, ended_at=480.0),
-              InspectionPass(600.0, 200.0, 0.8, started_at=640.0, ended_at=900.0),
-              InspectionPass(1000.0, 100.0, 1.0, started_at=1020.0)]  # interrupted: not in the totals
+    east = ((0.0, 0.0), (0.0, 150.0), (0.0, 300.0))  # 300 m due east
+    north = ((0.0, 0.0), (200.0, 0.0))
+    passes = [InspectionPass(100.0, east, 1.0, started_at=150.0, ended_at=480.0),
+              InspectionPass(600.0, north, 0.8, started_at=640.0, ended_at=900.0),
+              InspectionPass(1000.0, north, 1.0, started_at=1020.0)]  # interrupted: not in the totals
     m = inspection_passes(passes)
     assert m["inspection_pass_s"] == 330.0 + 260.0
     assert m["inspection_straight_line_s"] == 300.0 + 250.0
     assert m["inspection_pass_ratio"] == round(590.0 / 550.0, 3)
+    assert m["inspection_with_current_s"] == m["inspection_straight_line_s"]  # no current
     assert m["inspection_lead_in_s"] == 50.0 + 40.0
     assert [p["pass_s"] for p in m["inspection_passes"]] == [330.0, 260.0, None]
     assert m["inspection_passes"][2]["lead_in_s"] == 20.0
+    # 0.1 m/s east: along the first pass it adds to the speed; across the second the vehicle crabs
+    c = inspection_passes(passes, current=(0.0, 0.1))["inspection_passes"]
+    assert c[0]["with_current_s"] == round(300.0 / 1.1, 1)
+    assert c[1]["with_current_s"] == round(200.0 / math.sqrt(0.8**2 - 0.1**2), 1)
+    # a current stronger than the vehicle across a leg: that line cannot be held
+    assert inspection_passes(passes[1:2], current=(0.0, 0.9))["inspection_with_current_s"] is None
     none = inspection_passes([])
     assert none["inspection_pass_s"] is None and none["inspection_pass_ratio"] is None

@@ -59,6 +59,7 @@ def test_pop_up_is_its_own_phase_and_the_pass_is_timed_against_the_straight_line
     assert p["speed_mps"] == load_scenario(out / "config.yaml").mission.inspection_speed
     assert p["route_m"] >= 0.95 * m["pipes"][0]["length_m"]
     assert 0.9 <= m["inspection_pass_ratio"] <= 1.1
+    assert 0.97 <= m["inspection_pass_ratio_current"] <= 1.03  # the current explains the rest
     follow_path_s = sum(1 for r in rows if r["maneuver"] == "follow_path" and float(r["time"]) > timeline[0][1]
                         and any(seg[0] == "inspect" and seg[1] <= float(r["time"]) < seg[2] for seg in timeline))
     assert p["lead_in_s"] + p["pass_s"] == pytest.approx(follow_path_s, abs=3.0)

@@ -640,7 +640,7 @@ class InspectSegments(ManeuverLeaf):
             self._route = [lead, *waypoints]
             self._lead_in, self._progress = lead_in, 0.0
             if self._pass is None:  # a re-issue after a failure is the same pass
-                self._pass = InspectionPass(self.now(), _length(waypoints), self.ctx.params.inspection_speed)
+                self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
                 self.ctx.inspection_passes.append(self._pass)
             self._issue(state, 0.0)
             return self.running()
@@ -793,11 +793,6 @@ def _project(route: Sequence[tuple[float, float]], p: tuple[float, float],
             best = (arc0 + t, -rn * ue + re * un, dist)
         arc0 += seg
     return best
-
-
-def _length(route: Sequence[tuple[float, float]]) -> float:
-    """The route's length (m)."""
-    return sum(math.dist(a, b) for a, b in zip(route, route[1:], strict=False))
 
 
 def _normal_at(route: Sequence[tuple[float, float]], arc: float) -> tuple[float, float]:
