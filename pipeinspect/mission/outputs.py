@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
 from types import TracebackType
@@ -20,7 +20,7 @@ from pipeinspect.record.trajectory import TrajectoryWriter
 
 DETECTION_COLUMNS = ["time", "side", "slant_range", "ground_range", "north", "east", "lat", "lon", "score",
                      "x0", "y0", "x1", "y1", "true_north", "true_east"]
-ESTIMATE_COLUMNS = ["time", "north", "east", "lat", "lon", "score", "pass", "fresh"]
+ESTIMATE_COLUMNS = ["time", "north", "east", "lat", "lon", "score", "pass", "fresh", "in_track"]
 
 
 class RunOutputs:
@@ -83,11 +83,12 @@ class RunOutputs:
         self.close()
 
 
-def write_pipeline_estimate(path: Path, positions: Any) -> None:
-    """``pipeline_estimate.csv``: every position the mission stored (fresh or superseded)."""
+def write_pipeline_estimate(path: Path, positions: Any, in_track: Sequence[bool]) -> None:
+    """``pipeline_estimate.csv``: every position the mission stored (fresh or superseded), where the
+    survey puts it (GPS-corrected); ``in_track`` marks the survey's pipe track (the metrics' positions)."""
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(ESTIMATE_COLUMNS)
-        for p in positions:
+        for p, t in zip(positions, in_track, strict=True):
             w.writerow([f"{p.t:.2f}", f"{p.north:.2f}", f"{p.east:.2f}", f"{p.lat:.8f}", f"{p.lon:.8f}",
-                        f"{p.score:.3f}", p.pass_index, int(p.fresh)])
+                        f"{p.score:.3f}", p.pass_index, int(p.fresh), int(t)])

@@ -451,7 +451,7 @@ class MissionRun:
 
     def stored_positions(self) -> np.ndarray:
         tr = self.tracker()
-        pts = [(p.north, p.east) for p in tr.positions if p.fresh] if tr else []
+        pts = [tr.surveyed(p) for p in tr.survey_result()] if tr else []
         return np.array(pts, dtype=float).reshape(-1, 2)
 
     def _true_position(self, det: Any) -> tuple[float, float]:
@@ -469,17 +469,21 @@ class MissionRun:
         return tn, te
 
     def stored_points(self) -> list[StoredPoint]:
-        """The fresh stored positions with the true position of the detection each came from (matched by
-        ping time, then nearest: a position the mission corrected afterwards still finds its detection)."""
+        """The survey's track (:meth:`PipeTracker.survey_result`, where the survey puts each position) with
+        the true position of the detection each came from (matched by ping time, then nearest: a
+        position the mission corrected afterwards still finds its detection)."""
         tr = self.tracker()
+        if tr is None:
+            return []
         out = []
-        for p in (q for q in tr.positions if q.fresh) if tr else []:
+        for p in tr.survey_result():
+            sn, se = tr.surveyed(p)
             cands = self.det_truth.get(round(float(p.t), 3))
             if cands:
                 _, _, tn, te = min(cands, key=lambda c: math.hypot(c[0] - p.north, c[1] - p.east))
-            else:  # not from a detection this run saw (should not happen): its stored place is all we know
-                tn, te = p.north, p.east
-            out.append(StoredPoint(float(p.t), float(p.north), float(p.east), tn, te))
+            else:  # not from a detection (the inspection's camera): its surveyed place is all we know
+                tn, te = sn, se
+            out.append(StoredPoint(float(p.t), float(sn), float(se), tn, te))
         return out
 
     def mission_reason(self) -> str | None:
@@ -492,7 +496,10 @@ class MissionRun:
 
     def _write_results(self, metrics: dict[str, Any]) -> None:
         tr = self.tracker()
-        write_pipeline_estimate(self.out / "pipeline_estimate.csv", tr.positions if tr else [])
+        in_track = {id(p) for p in tr.survey_result()} if tr else set()
+        write_pipeline_estimate(self.out / "pipeline_estimate.csv",
+                                tr.surveyed_positions(self.world.frame.latlon) if tr else [],
+                                [id(p) in in_track for p in tr.positions] if tr else [])
         if self.errors:
             (self.out / "errors.json").write_text(json.dumps(self.errors, indent=2))
         (self.out / "metrics.json").write_text(json.dumps(metrics, indent=2))

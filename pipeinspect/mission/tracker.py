@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from pipeinspect.config.scenario import Mission
 
@@ -46,12 +47,19 @@ class StoredPosition:
     pass_index: int
     fresh: bool
     bearing: float | None = None  # the pipe's axis direction reported with the detection (rad, mod π)
+    # The error of the navigation frame this position is kept in, as the GPS fixes around it
+    # measured it (None until a fix corrected it): the surveyed position is (north, east) minus it.
+    nav_offset: tuple[float, float] | None = None
+    inspected: bool = False  # seen by the inspection pass, low over the pipe (not by the tracking side-scan)
 
 
 ALONG_MARGIN = 15.0  # m behind the frontier a detection may lie and still count as progress
 AHEAD_MARGIN = 8.0  # m beyond the frontier a detection must lie to end a local search
 CROSS_TRACKING = 8.0  # m off the pipe line a detection may lie while tracking
 CROSS_SEARCHING = 40.0  # … and while searching for the continuation (pipes bend under sand)
+MIN_TRACK_POSITIONS = 10  # fresh positions a track needs to be a pipe when the inspection saw nothing of it
+SUPERSEDED = 6.0  # m: a tracking position this near an inspection position was measured again, better
+ISOLATED = 10.0  # m: a stored position with fewer than two others this near is not on a pipe track
 ON_LINE = 5.0  # m: a stored position this far from the line of its neighbours is an outlier
 NEIGHBOURHOOD = 15.0  # m of arc either side that define that line
 END_OVERSHOOT = 8.0  # m the inspection runs past each end of the stored positions
@@ -125,6 +133,7 @@ class PipeTracker:
     last_fix_time: float = 0.0  # last time at the surface (a GPS fix)
     fixes_done: set[str] = field(default_factory=set)  # the pop-up points already flown
     fix_log: list[tuple[float, float, float]] = field(default_factory=list)  # (t, north, east) error each fix revealed
+    frame_error: tuple[float, float] = (0.0, 0.0)  # the navigation frame's error at the last fix (vs the mean of its GPS fixes)
     # Several pipes: the inspected ones (their lines filter detections), where this pipe began,
     # where other pipes were seen crossing it, and the survey's progress to resume it from.
     known: list[KnownPipe] = field(default_factory=list)
@@ -216,6 +225,29 @@ class PipeTracker:
         pipe = KnownPipe(tuple(line), work_pct, work_s, search_s)
         self.known.append(pipe)
         self.crossings = [c for c in self.crossings if not self.on_known(*c)]  # that other pipe is inspected
+        self._next_track()
+        self.search_since, self.work_since = now, None
+        return pipe
+
+    def track_is_pipe(self) -> bool:
+        """Whether the track just flown end to end holds a pipe: the inspection saw it, or the
+        tracking stored MIN_TRACK_POSITIONS fresh positions of it. A pair of false alarms that
+        happened to confirm each other (hours of survey make it likely) leaves a track that is
+        lost at once at both ends and that the camera never sees."""
+        mine = [p for p in self.positions if p.fresh and p.pass_index >= self.pipe_first_pass]
+        return any(p.inspected for p in mine) or len(mine) >= MIN_TRACK_POSITIONS
+
+    def drop_track(self) -> None:
+        """The track was no pipe: its positions stop counting and the search goes on for a real one."""
+        for i, p in enumerate(self.positions):
+            if p.fresh and p.pass_index >= self.pipe_first_pass:
+                self.positions[i] = replace(p, fresh=False)
+        self._next_track()
+        self.work_since = None
+
+    def _next_track(self) -> None:
+        """A new track starts on fresh pass indices, so the fit, the confirmation and the
+        inspection see only its own positions."""
         self.pass_index += 2  # (the inspection stored on pass_index + 1)
         self.pipe_first_pass = self.pass_index
         self.direction = self.frontier = self.last_fresh_time = None
@@ -223,9 +255,7 @@ class PipeTracker:
         self.side = 0.0
         self.end_to_end = False
         self.leg_since = -math.inf
-        self.search_since, self.work_since = now, None
         self.fixes_done = set()
-        return pipe
 
     def _sighted(self, idx: list[int], resighting: bool) -> None:
         """A confirmed (re-)sighting: the pipe's direction from the detections' bearings (or their
@@ -505,28 +535,72 @@ class PipeTracker:
         return float(np.interp(t, ts, [o[1] for o in self.odometry]))
 
     def apply_fix(self, since: float, at: float, jump: tuple[float, float],
-                  latlon: Callable[[float, float], tuple[float, float]] | None = None) -> None:
+                  latlon: Callable[[float, float], tuple[float, float]] | None = None,
+                  frame_error: tuple[float, float] = (0.0, 0.0)) -> None:
         """A fix at ``at`` moved the estimate by ``jump``: the error it reveals grew since the
         previous fix (``since``) with the distance travelled, so each position stored between
         the two is corrected by its share of the jump (linear in distance), later ones by all
-        of it; the frontier moves with the estimate."""
+        of it; the frontier moves with the estimate.
+
+        The positions stay in the navigation frame the vehicle flies in (the one the last GPS
+        reading at the surface set), so routes planned from them fit the vehicle. That frame is
+        off by one reading's noise, ``frame_error`` (the last reading against the mean of the
+        readings at the surface); each corrected position keeps its share of the frame errors
+        of the fixes on either side, so :meth:`surveyed` gives it in the averaged frame."""
         d0, d1 = self._distance_at(since), self._distance_at(at)
         span = max(d1 - d0, 1e-6)
+        (r0n, r0e), (r1n, r1e) = self.frame_error, frame_error
         for i, p in enumerate(self.positions):
             if p.t <= since:
                 continue
             frac = min(max((self._distance_at(p.t) - d0) / span, 0.0), 1.0)
             n, e = p.north + frac * jump[0], p.east + frac * jump[1]
-            lat, lon = latlon(n, e) if latlon is not None else (p.lat, p.lon)
-            self.positions[i] = replace(p, north=n, east=e, lat=lat, lon=lon)
+            off = ((1.0 - frac) * r0n + frac * r1n, (1.0 - frac) * r0e + frac * r1e)
+            lat, lon = latlon(n - off[0], e - off[1]) if latlon is not None else (p.lat, p.lon)
+            self.positions[i] = replace(p, north=n, east=e, lat=lat, lon=lon, nav_offset=off)
         if self.frontier is not None:
             self.frontier = (self.frontier[0] + jump[0], self.frontier[1] + jump[1])
+        self.frame_error = frame_error
         self.fix_log.append((at, -jump[0], -jump[1]))
+
+    def surveyed(self, p: StoredPosition) -> tuple[float, float]:
+        """Where the survey puts a stored position: its navigation-frame position less that frame's error."""
+        off = p.nav_offset if p.nav_offset is not None else self.frame_error
+        return p.north - off[0], p.east - off[1]
+
+    def surveyed_positions(self, latlon: Callable[[float, float], tuple[float, float]] | None = None) -> list[StoredPosition]:
+        """Every stored position where the survey puts it (:meth:`surveyed`): the deliverable."""
+        out = []
+        for p in self.positions:
+            n, e = self.surveyed(p)
+            if p.nav_offset is None and latlon is not None and (n, e) != (p.north, p.east):
+                p = replace(p, lat=latlon(n, e)[0], lon=latlon(n, e)[1])
+            out.append(replace(p, north=n, east=e))
+        return out
+
+    def survey_result(self) -> list[StoredPosition]:
+        """The pipe track the survey delivers: the fresh positions where the survey puts them, less
+        the tracking positions the inspection measured again (a pass low over the pipe beats a
+        side-scan return from the stand-off) and isolated ones (a false alarm that passed the
+        gates has no neighbours: along a tracked pipe positions lie a metre or two apart). As
+        stored (navigation frame): :meth:`surveyed` places each."""
+        pos = [p for p in self.positions if p.fresh]
+        if not pos:
+            return []
+        xy = np.array([self.surveyed(p) for p in pos], dtype=float)
+        tree = cKDTree(xy)
+        inspected = np.array([p.inspected for p in pos])
+        keep = np.array([len(n) > 2 for n in tree.query_ball_point(xy, ISOLATED)])
+        if inspected.any():
+            d, _ = cKDTree(xy[inspected]).query(xy[~inspected], distance_upper_bound=SUPERSEDED)
+            keep[~inspected] &= ~np.isfinite(d)
+        return [p for p, k in zip(pos, keep, strict=True) if k]
 
     # -- inspection ---------------------------------------------------------------------
     def store_corrected(self, t: float, north: float, east: float, latlon: tuple[float, float], score: float) -> None:
         """A pipe position seen during the inspection (camera or side-scan), stored on its own pass."""
-        self.positions.append(StoredPosition(t, north, east, latlon[0], latlon[1], score, self.pass_index + 1, True))
+        self.positions.append(StoredPosition(t, north, east, latlon[0], latlon[1], score, self.pass_index + 1, True,
+                                             inspected=True))
 
     def inspection_waypoints(self, spacing: float, start: tuple[float, float] | None = None) -> list[tuple[float, float]]:
         """Waypoints along the whole pipe, about ``spacing`` apart, from the end nearest ``start``.
@@ -585,17 +659,14 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
         order.append(nxt)
         left.discard(nxt)
     chain = med[order]
-    # Stray clusters (a false alarm inside the tracking gate): off the line of their chain
-    # neighbours (an end cluster lies on its neighbours' extension, and is kept).
+    # Stray clusters (a false alarm inside the tracking gate): off the line of the two chain
+    # neighbours before them and off the line of the two after. A cluster on either line is
+    # kept: an end cluster lies on its neighbours' extension, the vertex of a sharp bend on
+    # the leg it ends (one line through both legs would cut the corner off).
     keep = []
     for j in range(len(chain)):
-        nb = np.concatenate([chain[max(0, j - 2): j], chain[j + 1: j + 3]])
-        if len(nb) < 2:
-            keep.append(True)
-            continue
-        centre = nb.mean(axis=0)
-        _, _, vt = np.linalg.svd(nb - centre, full_matrices=False)
-        keep.append(abs(float((chain[j] - centre) @ vt[1])) <= ON_LINE)
+        sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
+        keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
     chain = chain[np.array(keep)]
     out = [(float(chain[0, 0]), float(chain[0, 1]))]
     for n, e in chain[1:]:
@@ -604,6 +675,15 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     if len(chain) > 1 and out[-1] != (float(chain[-1, 0]), float(chain[-1, 1])):
         out.append((float(chain[-1, 0]), float(chain[-1, 1])))
     return out
+
+
+def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:
+    """Distance of ``p`` from the line through ``a`` and ``b`` (from ``a`` when they coincide)."""
+    d = b - a
+    n = math.hypot(float(d[0]), float(d[1]))
+    if n < 1e-9:
+        return math.hypot(float(p[0] - a[0]), float(p[1] - a[1]))
+    return abs(float(d[0] * (p[1] - a[1]) - d[1] * (p[0] - a[0]))) / n
 
 
 def _order_along(backbone: list[tuple[float, float]], extra: list[tuple[float, float]], spacing: float) -> list[tuple[float, float]]:

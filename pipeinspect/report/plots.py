@@ -114,10 +114,10 @@ def mission_map(run: RunView, path: Path) -> Path:
                 alpha=0.7, zorder=4, label="estimated track (navigation)")
     tr = run.tracker()
     if tr is not None and tr.positions:
-        pos = np.array([(p.north, p.east) for p in tr.positions if p.fresh])
+        pos = np.array([tr.surveyed(p) for p in tr.positions if p.fresh])
         if len(pos):
             ax.plot(pos[:, 1], pos[:, 0], "s", color="#00b050", ms=2.5, alpha=0.5, zorder=1,
-                    label="stored positions (estimated frame)")
+                    label="stored positions (GPS-corrected)")
     if run.lost_events:
         lost = np.array([(x[1], x[2]) for x in run.lost_events])
         ax.plot(lost[:, 1], lost[:, 0], "s", color="red", ms=8, label="AUV at last detection")

@@ -469,6 +469,7 @@ class NavigationFix:
         self.point = point
         self._prev: VehicleState | None = None
         self._jump = (0.0, 0.0)
+        self._readings: list[tuple[float, float]] = []  # the jump so far at each tick at the surface
         self._since = 0.0
 
     def wanted(self, tracker: PipeTracker | None) -> bool:
@@ -504,6 +505,7 @@ class NavigationFix:
         self._since = since
         self._prev = state.copy()
         self._jump = (0.0, 0.0)
+        self._readings = []
 
     def watch(self, state: VehicleState) -> None:
         """Accumulate the estimate's jumps at the surface."""
@@ -515,13 +517,26 @@ class NavigationFix:
         dn = state.north - prev.north - 0.5 * (state.vn + prev.vn) * dt
         de = state.east - prev.east - 0.5 * (state.ve + prev.ve) * dt
         self._jump = (self._jump[0] + dn, self._jump[1] + de)
+        if state.depth <= self.ctx.scenario.vehicle.navigation.gps_depth:
+            self._readings.append(self._jump)
+
+    def frame_error(self) -> tuple[float, float]:
+        """The error of the frame the last reading set, against the mean of the later half of the
+        readings at the surface: one GPS reading is metres off, their mean much less (the later
+        half: a navigation filter that converges on the fixes is nearest the truth at the end)."""
+        later = self._readings[len(self._readings) // 2:]
+        if not later:
+            return (0.0, 0.0)
+        return (self._jump[0] - sum(r[0] for r in later) / len(later),
+                self._jump[1] - sum(r[1] for r in later) / len(later))
 
     def finish(self, tracker: PipeTracker, now: float, ok: bool, since: float | None = None) -> None:
         """The PopUp ended: correct the stored positions if it got its fix (the previous fix at
         ``since``, by default the one before the PopUp began)."""
         tracker.fixes_done.add(self.point)
         if ok:
-            tracker.apply_fix(self._since if since is None else since, now, self._jump, self.ctx.frame.latlon)
+            tracker.apply_fix(self._since if since is None else since, now, self._jump, self.ctx.frame.latlon,
+                              self.frame_error())
 
 
 def dive_distance(ctx: MissionContext, state: VehicleState) -> float:
@@ -721,6 +736,9 @@ class InspectSegments(ManeuverLeaf):
 class NextPipe(MissionLeaf):
     """After an inspection: another pipe, if one is wanted and the budget covers it — else the end.
 
+    A track that held no pipe (:meth:`PipeTracker.track_is_pipe`) is dropped and the survey
+    resumes, whatever the policy: it was never a pipe inspected.
+
     ``mission.pipelines`` says how many pipes are wanted (``first``, ``all``: until the survey
     is complete, or N). Before another, the budget must cover one (:func:`budget_short`). Then the inspected pipe's line becomes known (its detections no longer
     start a track) and ``phase`` = search with ``reversed`` = False: the survey resumes where
@@ -734,6 +752,12 @@ class NextPipe(MissionLeaf):
 
     def update(self) -> Status:
         tracker: PipeTracker | None = self.get(keys.TRACKER)
+        if tracker is not None and not tracker.track_is_pipe():
+            tracker.drop_track()
+            self.feedback_message = "the track held no pipe (false alarms): the survey resumes"
+            self.set(keys.PHASE, keys.Phase.SEARCH)
+            self.set(keys.REVERSED, False)
+            return Status.SUCCESS
         if tracker is None or not self._wanted(tracker):
             return Status.SUCCESS
         now, pct = float(self.get(keys.NOW, 0.0)), self.get(keys.BATTERY_PCT)
