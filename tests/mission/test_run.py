@@ -50,7 +50,8 @@ def test_run_folder_contents_are_consistent(default_run):
     assert abs(float(rows[-1]["time"]) - m["sim_time_s"]) <= 1.0
     assert {r["maneuver"] for r in rows} >= {"rows", "goto", "follow_reference", "station_keeping"}
     estimate = list(csv.DictReader((out / "pipeline_estimate.csv").open()))
-    assert sum(int(r["fresh"]) for r in estimate) == m["stored_positions"]
+    assert sum(int(r["in_track"]) for r in estimate) == m["stored_positions"]  # the survey's track
+    assert all(r["fresh"] == "1" for r in estimate if r["in_track"] == "1")
     ticks = [json.loads(line) for line in (out / "tree_log.jsonl").open()]
     assert ticks[0]["tick"] == 1 and all("status" in t or "vars" in t or "active_on" in t for t in ticks)
     assert len(ticks) < m["ticks"] / 3  # compact: only ticks where something changed
