@@ -1,8 +1,28 @@
-"""Monte-Carlo fault-injection campaigns: many drawn scenarios, each a normal reproducible run."""
+"""Monte-Carlo fault-injection campaigns: many drawn scenarios, each a normal reproducible run.
 
-from pipeinspect.campaign.runner import Campaign, CampaignOptions, run_campaign
-from pipeinspect.campaign.sampling import DrawnRun, draw_run
-from pipeinspect.campaign.spec import CampaignSpec, load_spec, spec_from_dict
+The names below are imported on first use: importing a sub-module (a command's CLI) does not
+load every dependency of the package."""
 
-__all__ = ["Campaign", "CampaignOptions", "CampaignSpec", "DrawnRun", "draw_run", "load_spec", "run_campaign",
-           "spec_from_dict"]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_WHERE = {
+    "Campaign": "pipeinspect.campaign.runner",
+    "CampaignOptions": "pipeinspect.campaign.runner",
+    "run_campaign": "pipeinspect.campaign.runner",
+    "DrawnRun": "pipeinspect.campaign.sampling",
+    "draw_run": "pipeinspect.campaign.sampling",
+    "CampaignSpec": "pipeinspect.campaign.spec",
+    "load_spec": "pipeinspect.campaign.spec",
+    "spec_from_dict": "pipeinspect.campaign.spec",
+}
+
+__all__ = ["Campaign", "CampaignOptions", "CampaignSpec", "DrawnRun", "draw_run", "load_spec", "run_campaign", "spec_from_dict"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_WHERE[name]), name)

@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from pipeinspect import resources
+from pipeinspect.campaign.prediction_options import PCTL, configure  # noqa: F401 (configure: re-exported)
 from pipeinspect.campaign.runner import load_base
 from pipeinspect.campaign.sampling import draw_run
 from pipeinspect.campaign.spec import load_spec
@@ -38,7 +39,6 @@ from pipeinspect.verification.probabilistic import (
     load_pctl,
 )
 
-PCTL = resources.properties_file("mission.pctl")
 SUMMARY = ("p_completed", "p_success", "p_failsafe", "e_time_s")
 
 
@@ -353,22 +353,6 @@ def plot_sweep(rows: list[dict[str, float]], param: str, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def configure(p: argparse.ArgumentParser) -> None:
-    """The ``--probabilistic`` options of ``pipeinspect verify``."""
-    g = p.add_argument_group("probabilistic verification (--probabilistic)")
-    g.add_argument("--probabilistic", action="store_true", help="check the PCTL properties on the Markov model")
-    g.add_argument("--scenario", metavar="FILE",
-                   help="derive the environment rates from this scenario (file or packaged name)")
-    g.add_argument("--campaign", metavar="SPEC",
-                   help="predict this campaign spec (file or packaged name) from runs drawn from it")
-    g.add_argument("--rates", metavar="FILE", help="a rates file for --scenario (see docs/probabilistic.md)")
-    g.add_argument("--calibration", metavar="FILE",
-                   help="rates measured on a flown campaign (pipeinspect campaign … --calibrate FILE), for --campaign")
-    g.add_argument("--pctl", metavar="FILE", help=f"PCTL property file (default {PCTL.name})")
-    g.add_argument("--sweep", metavar="FIELD=LOW:HIGH:STEP", help="e.g. mission.search_timeout=60:600:30")
-    g.add_argument("--draws", type=int, default=200, help="runs drawn from a campaign spec to derive its rates")
 
 
 def calibrate_campaign(spec_path: Path, out: Path, runs: int, draws: int = 200) -> Calibration:

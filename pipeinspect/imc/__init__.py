@@ -1,7 +1,25 @@
-"""DUNE/IMC: the vehicle backend over IMC (imcpy) and the simulator served as a DUNE-like IMC node."""
+"""DUNE/IMC: the vehicle backend over IMC (imcpy) and the simulator served as a DUNE-like IMC node.
 
-from pipeinspect.imc.backend import ImcBackend, VehicleLinkError
-from pipeinspect.imc.node import DISCOVERY_PORTS, LinkStats
-from pipeinspect.imc.server import ImcSimServer
+The names below are imported on first use: importing a sub-module (a command's CLI) does not
+load every dependency of the package."""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_WHERE = {
+    "ImcBackend": "pipeinspect.imc.backend",
+    "VehicleLinkError": "pipeinspect.imc.backend",
+    "DISCOVERY_PORTS": "pipeinspect.imc.node",
+    "LinkStats": "pipeinspect.imc.node",
+    "ImcSimServer": "pipeinspect.imc.server",
+}
 
 __all__ = ["DISCOVERY_PORTS", "ImcBackend", "ImcSimServer", "LinkStats", "VehicleLinkError"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_WHERE[name]), name)

@@ -13,7 +13,7 @@ from pipeinspect import resources
 from pipeinspect.config import flags
 from pipeinspect.config.errors import ConfigError
 from pipeinspect.config.loader import load_scenario
-from pipeinspect.imc.node import DISCOVERY_PORTS
+from pipeinspect.imc.ports import DISCOVERY_PORTS
 
 
 def _ports(text: str) -> tuple[int, ...]:

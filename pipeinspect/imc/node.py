@@ -25,11 +25,11 @@ from urllib.parse import urlparse
 import imcpy
 from imcpy.actors.base import IMCBase
 
+from pipeinspect.imc.ports import DISCOVERY_PORTS
 from pipeinspect.imc.validate import stamp_ok
 
 log = logging.getLogger(__name__)
 
-DISCOVERY_PORTS: tuple[int, ...] = (30100, 30101, 30102, 30103, 30104)
 BROADCAST_ID = 0xFFFF
 _SYNC = 0xFE54
 _HEADER = struct.Struct("<HHHdHBHB")  # sync, mgid, size, timestamp, src, src_ent, dst, dst_ent

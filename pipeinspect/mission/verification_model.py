@@ -31,8 +31,10 @@ MODEL_VARIABLES = (keys.PHASE, keys.STATUS, keys.FAILSAFE_FIRED, keys.REVERSED, 
 def mission_environment() -> tuple[EnvInput, ...]:
     """The environment inputs and their update rules.
 
-    The battery never recovers (``batteryLow`` latches), nor does the budget for another pipe
-    (``budgetShort``); every other input may change at any tick — the pipe may appear, be lost, the timers expire and maneuvers finish whenever.
+    The battery never recovers (``batteryLow`` latches); every other input may change at any
+    tick — the pipe may appear, be lost, the timers expire and maneuvers finish whenever.
+    ``budgetShort`` is not an input of the model: the one leaf that reads it (the survey) may
+    end at any tick in its abstraction.
     """
     return (
         boolean_input(keys.BATTERY_LOW_IN, latch=True),
@@ -43,7 +45,6 @@ def mission_environment() -> tuple[EnvInput, ...]:
         boolean_input(keys.NEAR_PIPE_IN),
         boolean_input(keys.MANEUVER_DONE_IN),
         boolean_input(keys.SURFACED_IN),
-        boolean_input(keys.BUDGET_SHORT_IN, latch=True),  # the budget only shrinks: once short, the search ends
     )
 
 

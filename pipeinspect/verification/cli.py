@@ -33,7 +33,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--encoding", choices=["symbolic", "explicit"], default="symbolic",
                    help="NuSMV input: the tick as DEFINEs over the blackboard (symbolic, default) or the "
                         "enumerated state graph (explicit)")
-    p.add_argument("--properties", metavar="FILE", help="property file ('name: formula' per line)")
+    p.add_argument("--properties", action="append", default=[], metavar="FILE",
+                   help="property file ('name: formula' per line); repeatable")
     p.add_argument("--property", action="append", default=[], metavar="FORMULA",
                    help="a property ('name: formula' or just a formula); repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -44,7 +45,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-replay", action="store_true", help="do not replay counterexamples on the real tree")
     p.add_argument("--export-behaverify", metavar="FILE.tree",
                    help="write the tree, its leaf abstractions and the properties as a BehaVerify .tree file")
-    importlib.import_module(PROBABILISTIC).configure(p)
+    importlib.import_module(PROBABILISTIC + "_options").configure(p)
 
 
 def _load_tree(spec: str) -> tuple[Any, Any, Callable[[], Any] | None]:
@@ -64,8 +65,8 @@ def _load_tree(spec: str) -> tuple[Any, Any, Callable[[], Any] | None]:
 
 def _properties(args: argparse.Namespace) -> list[Property]:
     props: list[Property] = []
-    if args.properties:
-        props.extend(load_properties(args.properties))
+    for path in args.properties:
+        props.extend(load_properties(path))
     for k, text in enumerate(args.property, start=1):
         if ":" in text and text.split(":", 1)[0].strip().isidentifier():
             props.extend(parse_properties(text, "--property"))

@@ -211,18 +211,20 @@ class SurveyRows(ManeuverLeaf):
                     flags=Rows.FLG_CURVE_RIGHT)
 
     def model_reads(self) -> tuple[str, ...]:
-        return (keys.MANEUVER_DONE_IN, keys.BUDGET_SHORT_IN)
+        return (keys.MANEUVER_DONE_IN,)
 
     def model_writes(self) -> tuple[Variable, ...]:
         return (STATUS_VAR, PHASE_VAR)
 
     def model_outcomes(self, v: Mapping[str, Value]) -> Sequence[Outcome]:
-        if v[keys.BUDGET_SHORT_IN]:
-            return [(Status.FAILURE, {keys.PHASE: keys.Phase.END.value})]
+        # ``budgetShort`` is read here only, at this one decision: in the model it is this leaf's
+        # free choice to end the survey at any tick, not an environment input whose value every
+        # later state would carry (that doubled the model).
+        running = (Status.RUNNING, {keys.STATUS: self.STATUS.value})
+        ended = (Status.FAILURE, {keys.PHASE: keys.Phase.END.value})
         if v[keys.MANEUVER_DONE_IN]:
-            return [(Status.FAILURE, {keys.PHASE: keys.Phase.END.value}),
-                    (Status.RUNNING, {keys.STATUS: self.STATUS.value})]
-        return [(Status.RUNNING, {keys.STATUS: self.STATUS.value})]
+            return [ended, running]  # the survey complete, or a crossing reached: the survey goes on
+        return [running, ended]  # the budget no longer covers another pipe
 
 
 def _survey_z(depth: float, altitude: float) -> tuple[float, ZUnits]:
