@@ -157,7 +157,6 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
         keys.ZONE_WARNING_IN: {"*/*/*": Chain(0.0, 1.0), f"{S}/*/*": Chain(zone_search, 1.0),
                                f"{T}/*/*": Chain(zone_track, 1.0)},
         keys.LINK_LOST_IN: {"*/*/*": Chain(0.0, 0.0)},
-        keys.BUDGET_SHORT_IN: {"*/*/*": Chain(0.0, 0.0)},  # one pipe in this chain: no budget for another
         keys.PIPE_LOST_IN: {
             "*/*/*": Chain(0.0, 1.0),
             f"{S}/*/*": Chain(0.0, 1.0 - _geometric(t_first / tick)),
@@ -183,10 +182,14 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
         keys.SURFACED_IN: {"*/*/*": Chain(0.0, 0.0), f"*/{M_SURF}/*": Chain(_geometric(t_surface / tick), 1.0),
                            f"*/{M_STATION}/*": Chain(1.0, 1.0)},
     }
+    not_done = f"{keys.MANEUVER_DONE_IN}=0:"
     outcomes = {
-        "RowsTask": {"FAILURE": 1.0, "RUNNING": 0.0},
+        # the survey ends when done; not done, only when the budget is short (one pipe in this chain: never)
+        "RowsTask": {"FAILURE": 1.0, "RUNNING": 0.0, f"{not_done}FAILURE": 0.0, f"{not_done}RUNNING": 1.0},
         "goto_last_known": {"SUCCESS": 1.0, "RUNNING": 0.0},
-        "goto_segments": {"SUCCESS": 1.0 / n_wp, "RUNNING": 1.0 - 1.0 / n_wp},
+        # the inspection ends when its path is done, or at once without a stored segment (not here)
+        "goto_segments": {"SUCCESS": 1.0 / n_wp, "RUNNING": 1.0 - 1.0 / n_wp,
+                          f"{not_done}SUCCESS": 0.0, f"{not_done}RUNNING": 1.0},
         # another pipe after this one: as many as the scenario asks for and has (geometric count)
         "next_pipe": {f"SUCCESS/{E}": 1.0 - more, f"SUCCESS/{S}": more},
     }
@@ -263,10 +266,11 @@ def calibrate(tree_logs: Iterable[Path], prior: Rates, inputs: Iterable[str], le
                     elif v.get(keys.SEARCH_EXPIRED_IN) and not prev.get(keys.SEARCH_EXPIRED_IN):
                         ended_by_timer += 1
                         loss_start = None
-                if v.get(keys.MANEUVER_DONE_IN):
-                    for leaf in leaves & active:
-                        if leaf in status:
-                            outcome_counts[leaf][status[leaf]] += 1
+                # outcomes of a tick with the maneuver done, and (apart) of one without
+                qualifier = "" if v.get(keys.MANEUVER_DONE_IN) else f"{keys.MANEUVER_DONE_IN}=0:"
+                for leaf in leaves & active:
+                    if leaf in status:
+                        outcome_counts[leaf][qualifier + status[leaf]] += 1
             prev = dict(v)
     table: dict[str, dict[str, Chain]] = {}
     for k in inputs:
@@ -279,11 +283,14 @@ def calibrate(tree_logs: Iterable[Path], prior: Rates, inputs: Iterable[str], le
             stay = c[1][1] / n_t if n_t >= MIN_OBSERVATIONS else base.stay
             measured[ctx] = Chain(rise, stay)
         table[k] = measured
-    outcomes = dict(prior.outcomes)
+    outcomes = {leaf: dict(table) for leaf, table in prior.outcomes.items()}
     for leaf, oc in outcome_counts.items():
-        total = sum(oc.values())
-        if total >= MIN_OBSERVATIONS // 4:
-            outcomes[leaf] = {s: n / total for s, n in oc.items()}
+        for done in (True, False):  # each part replaces the prior's where it was seen often enough
+            part = {s: n for s, n in oc.items() if (":" not in s) == done}
+            total = sum(part.values())
+            if total >= MIN_OBSERVATIONS // 4:
+                kept = {s: w for s, w in outcomes.get(leaf, {}).items() if (":" not in s) != done}
+                outcomes[leaf] = {**kept, **{s: n / total for s, n in part.items()}}
     losses = ended_by_redetection + ended_by_timer
     gap_fraction = ended_by_redetection / losses if losses >= 5 else prior.gap_fraction
     gap_redetect = (ended_by_redetection / redetect_ticks if redetect_ticks > 0 and ended_by_redetection >= 5

@@ -92,7 +92,8 @@ def make_replay_tree(mutation: TreeMutation | None = None) -> tuple[
 
     def apply_inputs(tick: int, env_values: dict[str, Value], outcomes: dict[str, str] | None = None) -> None:
         backend.advance(1.0)
-        ctx.overrides = {k: bool(v) for k, v in env_values.items()}
+        # the budget is never short in the replay (the survey's choice to end is driven through done())
+        ctx.overrides = {keys.BUDGET_SHORT_IN: False, **{k: bool(v) for k, v in env_values.items()}}
         while forced:
             vars(forced.pop()).pop("done", None)
         if not store.get(inspection):  # the replay stores no detections: one segment stands for them
@@ -138,7 +139,8 @@ class MissionHarness:
     * model variables ``phase``/``status``: the enums ``keys.Phase``/``keys.Status`` of the value
       (``status`` = ``"none"`` stays the string); booleans as they are;
     * the concrete context the abstraction leaves open: every tick the clock advances 1 s and
-      ``maneuverFailed``/``pipeDetected`` are random (they only re-command); at the start of some
+      ``maneuverFailed``/``pipeDetected`` are random (they only re-command), and so is
+      ``budgetShort`` (not a model input: the survey's abstraction may end at any tick); at the start of some
       histories (a fresh leaf; about one in seven) the vehicle moves to a random pose at depth, the detector delivers
       0–3 detections along a random straight pipe (the tracker is empty, has a frontier, or a
       line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints.
@@ -161,7 +163,8 @@ class MissionHarness:
     def prepare(self, rng: Any, fresh: bool) -> None:
         b = self.backend
         b.advance(1.0)
-        self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5}
+        self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5,
+                       keys.BUDGET_SHORT_IN: rng.random() < 0.1}
         if not fresh or (self._prepared and rng.random() > 0.15):
             return  # a new concrete context for about one fresh start in seven (the topics ticks are costly)
         self._prepared = True

@@ -180,6 +180,7 @@ class Dtmc:
     cols: np.ndarray
     probs: np.ndarray
     initial: list[int]
+    initial_weights: np.ndarray  # P(tick 0 ends in each initial state): the leaves' choices at tick 0
     labels: dict[str, np.ndarray]
     rewards: dict[str, np.ndarray]
     model_state: np.ndarray  # product state -> model state
@@ -315,7 +316,11 @@ def build_dtmc(model: Model, shape: MissionShape, rates: Rates) -> Dtmc:
     from scipy.sparse.csgraph import breadth_first_order
 
     n_full = n * 6 * stages
-    initial_full = [int(pid(i, NONE, 0, 0)) for i in model.initial]
+    first = np.asarray(model.initial, dtype=np.int64)
+    first_w = _choice_weights(model, rates, np.zeros(len(first), dtype=np.int64), first, m, f_phase, d_phase)
+    keep_first = first_w > 0.0
+    first, first_w = first[keep_first], first_w[keep_first] / first_w[keep_first].sum()
+    initial_full = [int(pid(i, NONE, 0, 0)) for i in first]
     graph = sp.csr_matrix((vals, (rows, cols)), shape=(n_full, n_full))  # sums duplicates
     reach = np.zeros(n_full, dtype=bool)
     for s0 in initial_full:
@@ -338,6 +343,7 @@ def build_dtmc(model: Model, shape: MissionShape, rates: Rates) -> Dtmc:
     power = np.array([rates.power(*c) for c in contexts])
     return Dtmc(
         n_states=len(kept), rows=rows, cols=cols, probs=vals, initial=[int(new_id[s0]) for s0 in initial_full],
+        initial_weights=first_w,
         labels={"partial": partial},
         rewards={"time": np.full(len(kept), tick), "energy": power[ctx_of[model_state]] * tick / 3600.0},
         model_state=model_state, seconds=time.perf_counter() - t0, max_row_error=max_err,
@@ -349,7 +355,9 @@ def _choice_weights(model: Model, rates: Rates, src: np.ndarray, tgt: np.ndarray
     """Weights of the tree's own nondeterminism: several successors for the same inputs are the
     outcomes of nondeterministic leaves, weighted by ``rates.outcomes`` (uniform by default). A
     weight is keyed by the leaf's status, or by ``STATUS/phase`` (the phase after the tick) where
-    two outcomes share a status."""
+    two outcomes share a status; ``INPUT=0:STATUS[/phase]`` keys weigh the outcomes of a tick in
+    which the boolean input had that value (they replace the leaf's plain keys there): a survey
+    that is not reported done ends only when the budget is short, not as a done one does."""
     lay = model.layout
     n_env = len(lay.env)
     env_code = np.zeros(len(tgt), dtype=np.int64)
@@ -367,17 +375,42 @@ def _choice_weights(model: Model, rates: Rates, src: np.ndarray, tgt: np.ndarray
             info = lay.node(leaf)
         except KeyError:
             continue
-        # weight[status code, phase code]: "STATUS/phase" where given, else "STATUS" for every phase
-        table2 = np.array([[table.get(f"{st}/{ph}", table.get(st, 0.0)) for ph in d_phase] for st in STATUS_NAMES])
-        if table2.sum() <= 0.0:
-            continue
         active = m[tgt, info.active_field].astype(bool)
-        w = np.where(active, w * table2[m[tgt, info.status_field], m[tgt, f_phase]], w)
+        factor = np.ones(len(tgt))
+        for (name, value), sub in _qualified(table).items():
+            # weight[status code, phase code]: "STATUS/phase" where given, else "STATUS" for every phase
+            table2 = np.array([[sub.get(f"{st}/{ph}", sub.get(st, 0.0)) for ph in d_phase] for st in STATUS_NAMES])
+            if table2.sum() <= 0.0:
+                continue
+            if name is None:
+                here = np.ones(len(tgt), dtype=bool)
+            elif name in lay.var_field:
+                here = m[tgt, lay.var_field[name]] == value
+            else:
+                continue
+            factor = np.where(here, table2[m[tgt, info.status_field], m[tgt, f_phase]], factor)
+        w = np.where(active, w * factor, w)
     total = np.bincount(inverse, weights=w)
     size = counts[inverse]
     uniform = 1.0 / size
     norm = np.divide(w, total[inverse], out=uniform.copy(), where=total[inverse] > 0)
     return np.where(size > 1, norm, 1.0)
+
+
+def _qualified(table: Mapping[str, float]) -> dict[tuple[str | None, int], dict[str, float]]:
+    """A leaf's outcome weights split by qualifier: ``(None, 0)`` for the plain keys, then
+    ``(input, value)`` for each ``input=value:`` prefix (applied after, so they win)."""
+    out: dict[tuple[str | None, int], dict[str, float]] = {(None, 0): {}}
+    for key, weight in table.items():
+        cond, colon, rest = key.partition(":")
+        if colon:
+            name, eq, value = cond.partition("=")
+            if not eq or value not in ("0", "1"):
+                raise PropertyError(f"outcome weight key '{key}': expected 'INPUT=0:STATUS' or 'INPUT=1:STATUS'")
+            out.setdefault((name, int(value)), {})[rest] = weight
+        else:
+            out[(None, 0)][key] = weight
+    return out
 
 
 # -- properties -------------------------------------------------------------------------------------
@@ -522,7 +555,7 @@ def check(model: Model, shape: MissionShape, rates: Rates, pctl: PctlFile) -> Pr
         if not prop:
             raise PropertyError(f"property '{p.name}': Storm parsed nothing from '{p.text}'")
         res = stormpy.model_checking(storm_model, prop[0], only_initial_states=True)
-        value = float(np.mean([res.get_value(s) for s in dtmc.initial]))
+        value = float(sum(w * res.get_value(s) for s, w in zip(dtmc.initial, dtmc.initial_weights, strict=True)))
         results.append(PctlResult(p.name, p.text, value, time.perf_counter() - t1))
     return ProbabilisticReport(dtmc.n_states, len(dtmc.probs), model.n_states, time.perf_counter() - t0 + model.seconds,
                                dtmc.seconds, results, rates.source)
