@@ -19,6 +19,7 @@ from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
 from pipeinspect.mission import keys
+from pipeinspect.mission.behaviours.actions import NextPipe
 from pipeinspect.mission.context import MissionContext
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
@@ -77,6 +78,9 @@ def make_replay_tree(mutation: TreeMutation | None = None) -> tuple[
     hidden fact the abstraction leaves open; a leaf that still does not follow is a reported
     mismatch. The replay scripts no detections, so an empty inspection list is replaced by one
     segment (what the stored positions would give); the abstraction does not see the list.
+    ``choices`` (leaf -> outcome index) drives the choice after an inspection: another pipe
+    (``next_pipe``'s second outcome) is wanted or not — the scenario's ``pipelines`` policy,
+    which the abstraction leaves open.
     """
     root, ctx = build_for_model(namespace=f"/mission_replay_{next(_NAMESPACES)}")
     if mutation is not None:
@@ -87,15 +91,24 @@ def make_replay_tree(mutation: TreeMutation | None = None) -> tuple[
         reader.register_key(key, access=py_trees.common.Access.READ)
     leaves = {n.name: n for n in root.iterate() if not n.children}
     forced: list[py_trees.behaviour.Behaviour] = []
+    forced_wanted: list[py_trees.behaviour.Behaviour] = []
     store = py_trees.blackboard.Blackboard.storage
     inspection = f"{ctx.namespace.rstrip('/')}/{keys.INSPECTION}"
 
-    def apply_inputs(tick: int, env_values: dict[str, Value], outcomes: dict[str, str] | None = None) -> None:
+    def apply_inputs(tick: int, env_values: dict[str, Value], outcomes: dict[str, str] | None = None,
+                     choices: dict[str, int] | None = None) -> None:
         backend.advance(1.0)
         # the budget is never short in the replay (the survey's choice to end is driven through done())
         ctx.overrides = {keys.BUDGET_SHORT_IN: False, **{k: bool(v) for k, v in env_values.items()}}
         while forced:
             vars(forced.pop()).pop("done", None)
+        while forced_wanted:
+            vars(forced_wanted.pop()).pop("_wanted", None)
+        for name, index in (choices or {}).items():
+            leaf = leaves.get(name)
+            if isinstance(leaf, NextPipe):
+                leaf._wanted = (lambda _tracker, w=index == 1: w)  # type: ignore[method-assign,misc]
+                forced_wanted.append(leaf)
         if not store.get(inspection):  # the replay stores no detections: one segment stands for them
             store[inspection] = [(0.0, 0.0)]
         for name, status in (outcomes or {}).items():

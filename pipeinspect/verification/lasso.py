@@ -162,8 +162,57 @@ def _path(pred: np.ndarray, node: int) -> list[int]:
     return out[::-1]
 
 
+def model_graph(model: Model) -> sparse.csr_matrix:
+    """The model's transition graph as a CSR matrix (its offsets/targets already are one)."""
+    if model._graph is None:
+        n = model.n_states
+        model._graph = sparse.csr_matrix(
+            (np.ones(model.n_transitions, dtype=np.int8), model.targets, model.offsets), shape=(n, n))
+    return model._graph
+
+
+def invariant_lasso(model: Model, bad: np.ndarray) -> tuple[list[int], int] | None:
+    """A lasso reaching a ``bad`` state (the negation of an invariant ``G p``): a shortest path to
+    the nearest bad state, then a shortest path on to the nearest state on a cycle, and a shortest
+    cycle through it. None if no bad state is reachable. No product automaton is needed."""
+    graph = model_graph(model)
+    initial = np.asarray(model.initial, dtype=np.int64)
+    hit_initial = initial[bad[initial]]
+    if hit_initial.size:
+        hit, pred = int(hit_initial[0]), np.full(model.n_states, -1, dtype=np.int64)
+    else:
+        _, pred, hit = _bfs(graph, initial, goal=bad)
+        if hit < 0:
+            return None
+    prefix = _path(pred, hit)
+    ncomp, label = csgraph.connected_components(graph, directed=True, connection="strong")
+    size = np.bincount(label, minlength=ncomp)
+    cyclic = (size > 1)[label] | (graph.diagonal() != 0)
+    if cyclic[hit]:
+        entry = hit
+    else:
+        _, pred2, entry = _bfs(graph, np.array([hit]), goal=cyclic)
+        prefix += _path(pred2, entry)[1:]
+    # the shortest cycle through the entry, inside its SCC
+    succ = graph.indices[graph.indptr[entry]:graph.indptr[entry + 1]]
+    if entry in succ:
+        cycle: list[int] = []
+    else:
+        inside = label == label[entry]
+        back = np.zeros(model.n_states, dtype=bool)
+        back[entry] = True
+        _, pred3, _ = _bfs(graph, succ[inside[succ]], inside, back)
+        cycle = _path(pred3, entry)[:-1]
+    return [int(k) for k in prefix + cycle], len(prefix) - 1
+
+
 def find_lasso(model: Model, negated: Formula) -> tuple[list[int], int] | None:
     """A lasso of model states satisfying ``negated`` (states, loop start), or None if none exists."""
+    eventually = nnf(negated)
+    if isinstance(eventually, Unary) and eventually.op == "F":
+        bad = prop_mask(model, eventually.arg)
+        if bad is not None:  # !G p: reach a !p state
+            return invariant_lasso(model, bad)
     fair = split_fairness(model, negated)
     aut = to_automaton(fair.residual)
     n, nq = model.n_states, len(aut.labels)

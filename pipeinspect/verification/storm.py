@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .counterexample import from_lasso
-from .lasso import find_lasso, prop_mask
+from .lasso import find_lasso, prop_mask, split_fairness
 from .ltl import Atom, Binary, Const, Formula, Unary, check_names, evaluate_lasso
 from .model import Model
 from .properties import Property, checked_text
@@ -118,7 +118,9 @@ def check(model: Model, properties: Sequence[Property], counterexamples: bool = 
         label_groups(mid, hi)
 
     label_groups(0, len(invariant))
-    mdp = build_mdp(model, masks)
+    fairness = {k: combos for k, p in enumerate(properties)
+                if k not in invariant and (combos := fairness_cases(model, p.formula, labels, masks)) is not None}
+    mdp = quotient(stormpy, build_mdp(model, masks), masks)
     identity = {Atom(name): name for name in masks}
     settled: dict[int, tuple[float, float]] = {}  # property index -> (value, seconds)
 
@@ -126,7 +128,7 @@ def check(model: Model, properties: Sequence[Property], counterexamples: bool = 
         if (lo, hi) not in groups:
             return
         t = time.perf_counter()
-        value = _pmin(stormpy, mdp, f'G "{groups[(lo, hi)]}"', model)
+        value = _pmin(stormpy, mdp, f'G "{groups[(lo, hi)]}"')
         if value >= 1 - TOLERANCE:
             share = (time.perf_counter() - t) / (hi - lo)
             settled.update({invariant[k]: (value, share) for k in range(lo, hi)})
@@ -144,8 +146,12 @@ def check(model: Model, properties: Sequence[Property], counterexamples: bool = 
         elif k in settled:
             value, share = settled[k]
             t1 -= share
+        elif k in fairness:
+            by_cases = _pmin_by_cases(stormpy, mdp, fairness[k])
+            # None: Storm refused a case's automaton; the whole formula then
+            value = by_cases if by_cases is not None else _pmin(stormpy, mdp, storm_formula(f, identity))
         else:
-            value = _pmin(stormpy, mdp, storm_formula(f, identity), model)
+            value = _pmin(stormpy, mdp, storm_formula(f, identity))
         holds = value >= 1 - TOLERANCE
         cex = None
         t2 = time.perf_counter()
@@ -156,10 +162,83 @@ def check(model: Model, properties: Sequence[Property], counterexamples: bool = 
     return Report("storm", model.n_states, model.n_transitions, time.perf_counter() - t0 + model.seconds, results)
 
 
-def _pmin(stormpy: Any, mdp: Any, formula: str, model: Model) -> float:
+def quotient(stormpy: Any, mdp: Any, masks: dict[str, np.ndarray]) -> Any:
+    """The strong-bisimulation quotient of ``mdp`` respecting every label: it satisfies the same
+    PCTL* (hence LTL) formulas over those labels, and is far smaller (the mission's 2,796 states
+    and 574,496 choices become tens of states: the labels see a few variables, the model carries
+    every node's status). Every property is checked on it; counterexamples come from the
+    explicit model."""
+    from stormpy.core._transformation import perform_bisimulation
+    from stormpy.transformations import BisimulationType
+
+    # several formulas: with a single one Storm would also make its target states absorbing
+    formulas = stormpy.parse_properties(";".join(f'Pmin=? [G "{name}"]' for name in ("init", *masks)))
+    return perform_bisimulation(mdp, formulas, bisimulation_type=BisimulationType.STRONG)
+
+
+def _pmin(stormpy: Any, mdp: Any, formula: str) -> float:
     prop = stormpy.parse_properties(f"Pmin=? [{formula}]")[0]
     res = stormpy.model_checking(mdp, prop, only_initial_states=True)
-    return float(min(res.get_value(s) for s in model.initial))
+    return float(min(res.get_value(s) for s in mdp.initial_states))
+
+
+MAX_CASES = 64
+
+
+def fairness_cases(model: Model, formula: Formula, labels: dict[bytes, str],
+                   masks: dict[str, np.ndarray]) -> list[str] | None:
+    """``!formula`` as a disjunction of Storm formulas ``F G "l" & G F "b1" & …``, when it is a
+    conjunction of fairness conjuncts over propositions (``G F p``, ``F G p``, ``F G p | G F q``);
+    None otherwise (or for more than ``MAX_CASES`` cases).
+
+    ``F G p | G F q`` is a Streett pair: the cases pick one side of each pair, and the ``F G``
+    sides of a case merge into one label (``F G a & F G b`` = ``F G (a & b)``). Each case is a
+    generalised Büchi objective with a one-state automaton, where Storm's automaton of the
+    whole formula grows exponentially with the pairs (three pairs in ``mission_ends``: ~1 s for
+    the automaton alone). A case whose ``F G`` label holds nowhere is unsatisfiable and left out.
+    """
+    fair = split_fairness(model, Unary("!", formula))
+    if fair.residual != Const(True) or not (fair.buchi or fair.streett) or 1 << len(fair.streett) > MAX_CASES:
+        return None
+
+    def label(mask: np.ndarray) -> str:
+        key = np.packbits(mask).tobytes()
+        if key not in labels:
+            labels[key] = f"ap{len(labels)}"
+            masks[labels[key]] = mask
+        return labels[key]
+
+    cases: list[str] = []
+    for pick in range(1 << len(fair.streett)):
+        stay = fair.cobuchi.copy()
+        visit = list(fair.buchi)
+        for i, (c, d) in enumerate(fair.streett):
+            if pick >> i & 1:
+                stay &= ~c  # F G !c
+            else:
+                visit.append(d)  # G F d
+        if not stay.any():
+            continue
+        # F G first: Storm 1.x's HOA parser rejects some generalised acceptances in other orders
+        parts = ([] if stay.all() else [f'F G "{label(stay)}"']) + [f'G F "{label(v)}"' for v in visit]
+        cases.append(" & ".join(parts) if parts else "true")
+    return cases
+
+
+def _pmin_by_cases(stormpy: Any, mdp: Any, cases: Sequence[str]) -> float | None:
+    """``Pmin [phi]`` from the cases of ``!phi``: 1 - the largest ``Pmax [case]`` (None if Storm
+    cannot build a case's automaton)."""
+    worst = 0.0
+    for case in cases:
+        prop = stormpy.parse_properties(f"Pmax=? [{case}]")[0]
+        try:
+            res = stormpy.model_checking(mdp, prop, only_initial_states=True)
+        except RuntimeError:
+            return None
+        worst = max(worst, float(max(res.get_value(s) for s in mdp.initial_states)))
+        if worst >= 1 - TOLERANCE:
+            break
+    return 1.0 - worst
 
 
 def counterexample_for(model: Model, p: Property):  # type: ignore[no-untyped-def]
