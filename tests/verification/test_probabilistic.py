@@ -176,3 +176,46 @@ def test_cli_json_and_bad_sweep(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     assert (out / "sweep.png").stat().st_size > 0
     rows = json.loads((out / "sweep.json").read_text())
     assert [r["mission.search_timeout"] for r in rows] == [60.0, 120.0, 180.0]
+
+
+def test_outcome_weights_qualified_by_the_done_input(model, default_rates: Rates) -> None:  # type: ignore[no-untyped-def]
+    """The survey not reported done ends only at its ``maneuverDone=0:`` weight (the budget); a
+    weight there makes 'no pipeline' possible, none keeps it impossible. Tick 0's own choices are
+    weighted too: the initial distribution sums to one."""
+    dtmc = build_dtmc(model, MISSION_SHAPE, default_rates)
+    assert dtmc.initial_weights.sum() == pytest.approx(1.0)
+    assert check(model, MISSION_SHAPE, default_rates, PCTL).value("p_no_pipeline") == pytest.approx(0.0, abs=1e-9)
+    outcomes = {**default_rates.outcomes,
+                "RowsTask": {**default_rates.outcomes["RowsTask"], f"{keys.MANEUVER_DONE_IN}=0:FAILURE": 0.001,
+                             f"{keys.MANEUVER_DONE_IN}=0:RUNNING": 0.999}}
+    short = check(model, MISSION_SHAPE, replace(default_rates, outcomes=outcomes), PCTL)
+    assert 0.05 < short.value("p_no_pipeline") < 0.95
+    total = short.value("p_completed") + short.value("p_failsafe") + short.value("p_no_pipeline")
+    assert total == pytest.approx(1.0, abs=1e-6)
+    bad = {**default_rates.outcomes, "RowsTask": {"maneuverDone:FAILURE": 1.0}}
+    with pytest.raises(Exception, match="INPUT=0:STATUS"):
+        build_dtmc(model, MISSION_SHAPE, replace(default_rates, outcomes=bad))
+
+
+def test_calibration_counts_outcomes_with_and_without_done(tmp_path: Path, default_rates: Rates) -> None:
+    """Synthetic logs: the survey ends at 1 % of its not-done ticks and at 40 % of its done ones."""
+    rng = np.random.default_rng(3)
+    env = [e.name for e in mission_environment()]
+    logs = []
+    for run in range(10):
+        lines = []
+        for tick in range(1, 401):
+            done = rng.random() < 0.1
+            ends = rng.random() < (0.4 if done else 0.01)
+            vars_ = {k: False for k in env} | {keys.PHASE: "search", keys.STATUS: "m_search", keys.REVERSED: False,
+                                               keys.MANEUVER_DONE_IN: done}
+            lines.append(json.dumps({"tick": tick, "t": float(tick), "vars": vars_, "active_on": ["RowsTask"],
+                                     "active_off": [], "status": {"RowsTask": "FAILURE" if ends else "RUNNING"}}))
+        path = tmp_path / f"run{run}.jsonl"
+        path.write_text("\n".join(lines) + "\n")
+        logs.append(path)
+    rates = calibrate(logs, default_rates, env, ["RowsTask"])
+    table = rates.outcomes["RowsTask"]
+    assert table["FAILURE"] == pytest.approx(0.4, abs=0.08)
+    assert table[f"{keys.MANEUVER_DONE_IN}=0:FAILURE"] == pytest.approx(0.01, abs=0.006)
+    assert table["FAILURE"] + table["RUNNING"] == pytest.approx(1.0)
