@@ -14,6 +14,7 @@ class) are transferred to each spec; 'prior only' is the prediction from the spe
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import resource
 import sys
@@ -27,7 +28,7 @@ from pipeinspect.campaign.prediction import PCTL, Calibration, _model, predict  
 from pipeinspect.campaign.results import read_results  # noqa: E402
 from pipeinspect.config.loader import load_scenario  # noqa: E402
 from pipeinspect.mission.rates import MISSION_SHAPE, rates_from_scenario  # noqa: E402
-from pipeinspect.verification.probabilistic import check, load_pctl  # noqa: E402
+from pipeinspect.verification.probabilistic import PctlFile, check, load_pctl  # noqa: E402
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -61,14 +62,46 @@ def measured(folder: Path) -> dict[str, tuple[float, float, float]]:
     return out
 
 
+def compare(pctl: PctlFile) -> None:
+    """The model and every PCTL property, with the earlier abstraction (``budgetShort`` a latching
+    environment input, never rising here) and with the current one, in this process."""
+    from dataclasses import replace
+
+    from bench.bench_verification import legacy_budget_input
+    from pipeinspect.mission.verification_model import mission_tree_and_environment
+    from pipeinspect.verification.model import build_model
+    from pipeinspect.verification.probabilistic import Chain
+
+    rates = rates_from_scenario(load_scenario(ROOT / "scenarios" / "default.yaml"))
+    check(_model(), MISSION_SHAPE, rates, pctl)  # imports and first-call costs out of the way
+    walls: dict[str, float] = {}
+    for label, legacy in (("before: budgetShort input", True), ("after", False)):
+        with legacy_budget_input() if legacy else contextlib.nullcontext() as extra:
+            t0, cpu0 = time.perf_counter(), time.process_time()
+            root, env, _ = mission_tree_and_environment()
+            model = build_model(root, (*env, extra) if extra is not None else env)
+            r = rates if extra is None else replace(rates, inputs={**rates.inputs, extra.name: {"*/*/*": Chain(0.0, 0.0)}})
+            report = check(model, MISSION_SHAPE, r, pctl)
+            walls[label] = time.perf_counter() - t0
+            print(f"{label}: {report.model_states} model states -> {report.states} DTMC states; "
+                  f"{walls[label]:.2f} s wall, {time.process_time() - cpu0:.2f} s CPU; "
+                  + ", ".join(f"{x.name} {x.value:.4g}" for x in report.results if x.name in ("p_completed", "e_time_s")))
+    print(f"  before/after wall: {walls['before: budgetShort input'] / walls['after']:.1f}x")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--calibration", help="rates measured on the calibration campaign (campaign --calibrate)")
     ap.add_argument("--campaign", nargs=2, action="append", default=[], metavar=("DIR", "SPEC"))
     ap.add_argument("--draws", type=int, default=200)
+    ap.add_argument("--compare", action="store_true",
+                    help="before/after in this process: the tree with budgetShort as an environment input, and now")
     args = ap.parse_args()
 
     pctl = load_pctl(PCTL)
+    if args.compare:
+        compare(pctl)
+        return 0
     for attempt in ("first (imports included)", "second"):
         t0 = time.perf_counter()
         cpu0 = time.process_time()

@@ -2,7 +2,13 @@
 included) on Storm and on NuSMV's symbolic encoding, against NuSMV on the enumerated-state
 encoding; counterexample time and memory on every mutant; scaling to ~1e6 states.
 
-Usage: python bench/bench_verification.py [--quick] [--explicit] [--mutants] [--no-nusmv] [--big K M]
+Usage: python bench/bench_verification.py [--quick] [--explicit] [--mutants] [--no-nusmv] [--big K M] [--compare]
+
+``--compare`` measures, in this one process, the Storm path before and after the cost work:
+the tree with ``budgetShort`` as a state-carrying environment input (the earlier abstraction,
+reproduced by :func:`legacy_budget_input`) checked without the reductions, the current tree
+without them, and the current tree with them (bisimulation quotient, fairness cases, invariant
+counterexamples without a product automaton).
 
 Wall seconds depend on the machine's load; CPU seconds (this process + NuSMV children) are
 printed beside them.
@@ -11,9 +17,11 @@ printed beside them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import resource
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +77,63 @@ def mission(with_nusmv: bool, explicit: bool) -> None:
         print(f"  NuSMV symbolic / Storm wall ratio: {walls['nusmv-symbolic'] / walls['storm']:.1f}x")
 
 
+@contextlib.contextmanager
+def legacy_budget_input() -> Iterator[Any]:
+    """The earlier abstraction, for comparison: ``budgetShort`` a latching environment input that
+    the survey leaf reads (it ends the survey at once), so every later state carries its value.
+    Yields the extra input to append to the environment."""
+    from py_trees.common import Status
+
+    from pipeinspect.mission import keys
+    from pipeinspect.mission.behaviours.actions import SurveyRows
+    from pipeinspect.verification.abstraction import boolean_input
+
+    def reads(self: SurveyRows) -> tuple[str, ...]:
+        return (keys.MANEUVER_DONE_IN, keys.BUDGET_SHORT_IN)
+
+    def outcomes(self: SurveyRows, v: Any) -> Any:
+        running = (Status.RUNNING, {keys.STATUS: self.STATUS.value})
+        ended = (Status.FAILURE, {keys.PHASE: keys.Phase.END.value})
+        if v[keys.BUDGET_SHORT_IN]:
+            return [ended]
+        return [ended, running] if v[keys.MANEUVER_DONE_IN] else [running]
+
+    saved = SurveyRows.model_reads, SurveyRows.model_outcomes
+    SurveyRows.model_reads, SurveyRows.model_outcomes = reads, outcomes  # type: ignore[method-assign]
+    try:
+        yield boolean_input(keys.BUDGET_SHORT_IN, latch=True)
+    finally:
+        SurveyRows.model_reads, SurveyRows.model_outcomes = saved  # type: ignore[method-assign]
+
+
+def compare() -> None:
+    """Before/after of the Storm path on the mission, in this process (both files, counterexamples)."""
+    import stormpy  # noqa: F401  (imported before the first timing)
+
+    from pipeinspect.mission.verification_model import mission_tree_and_environment
+
+    props = load_properties(PROPS / "mission.ltl") + load_properties(PROPS / "paper.ltl")
+    rows: dict[str, tuple[float, float, list[bool]]] = {}
+
+    def run(label: str, reduce: bool, legacy: bool) -> None:
+        with legacy_budget_input() if legacy else contextlib.nullcontext() as extra:
+            root, env, _ = mission_tree_and_environment()
+            t0, c0 = time.perf_counter(), _cpu()
+            model = build_model(root, (*env, extra) if extra is not None else env)
+            report = storm.check(model, props, reduce=reduce)
+            wall, cpu = time.perf_counter() - t0, _cpu() - c0
+        rows[label] = (wall, cpu, [r.holds for r in report.properties])
+        _row(f"{label} ({model.n_states} states)", report, wall, cpu)
+
+    run("before: budgetShort input, no reductions", reduce=False, legacy=True)
+    run("current tree, no reductions", reduce=False, legacy=False)
+    run("after: current tree, reductions", reduce=True, legacy=False)
+    verdicts = {tuple(v) for _, _, v in rows.values()}
+    before, after = rows["before: budgetShort input, no reductions"], rows["after: current tree, reductions"]
+    print(f"  same verdicts: {len(verdicts) == 1}; before/after: wall {before[0] / after[0]:.1f}x, "
+          f"CPU {before[1] / after[1]:.1f}x")
+
+
 def mutants() -> None:
     """Every violated property of every mutant gets a counterexample: the slowest, and the memory."""
     from pipeinspect.mission.mutants import mission_mutants
@@ -114,8 +179,12 @@ def main() -> None:
     ap.add_argument("--explicit", action="store_true", help="also NuSMV on the enumerated-state encoding (minutes)")
     ap.add_argument("--mutants", action="store_true", help="counterexamples on every mutant")
     ap.add_argument("--big", nargs=2, type=int, default=(5, 12), metavar=("K", "M"))
+    ap.add_argument("--compare", action="store_true", help="before/after of the Storm path, in this process")
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}")
+    if args.compare:
+        compare()
+        return
     mission(not args.no_nusmv, args.explicit)
     if args.mutants:
         mutants()

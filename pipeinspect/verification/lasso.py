@@ -206,10 +206,14 @@ def invariant_lasso(model: Model, bad: np.ndarray) -> tuple[list[int], int] | No
     return [int(k) for k in prefix + cycle], len(prefix) - 1
 
 
-def find_lasso(model: Model, negated: Formula) -> tuple[list[int], int] | None:
-    """A lasso of model states satisfying ``negated`` (states, loop start), or None if none exists."""
+def find_lasso(model: Model, negated: Formula, fast_invariants: bool = True) -> tuple[list[int], int] | None:
+    """A lasso of model states satisfying ``negated`` (states, loop start), or None if none exists.
+
+    ``negated`` = ``F !p`` (a violated invariant) goes to :func:`invariant_lasso` unless
+    ``fast_invariants`` is False (then through the product like any other formula).
+    """
     eventually = nnf(negated)
-    if isinstance(eventually, Unary) and eventually.op == "F":
+    if fast_invariants and isinstance(eventually, Unary) and eventually.op == "F":
         bad = prop_mask(model, eventually.arg)
         if bad is not None:  # !G p: reach a !p state
             return invariant_lasso(model, bad)

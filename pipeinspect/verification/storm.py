@@ -87,8 +87,13 @@ def label_propositions(model: Model, f: Formula, labels: dict[bytes, str], masks
                   label_propositions(model, f.right, labels, masks, cache))
 
 
-def check(model: Model, properties: Sequence[Property], counterexamples: bool = True) -> Report:
-    """Check every property with Storm; violated ones get a counterexample."""
+def check(model: Model, properties: Sequence[Property], counterexamples: bool = True, reduce: bool = True) -> Report:
+    """Check every property with Storm; violated ones get a counterexample.
+
+    ``reduce=False`` turns off what makes it fast (the bisimulation quotient, the fairness
+    cases, invariant counterexamples without a product automaton): the same verdicts, for
+    ``bench/bench_verification.py --compare``.
+    """
     import stormpy
 
     t0 = time.perf_counter()
@@ -119,8 +124,11 @@ def check(model: Model, properties: Sequence[Property], counterexamples: bool = 
 
     label_groups(0, len(invariant))
     fairness = {k: combos for k, p in enumerate(properties)
-                if k not in invariant and (combos := fairness_cases(model, p.formula, labels, masks)) is not None}
-    mdp = quotient(stormpy, build_mdp(model, masks), masks)
+                if reduce and k not in invariant
+                and (combos := fairness_cases(model, p.formula, labels, masks)) is not None}
+    mdp = build_mdp(model, masks)
+    if reduce:
+        mdp = quotient(stormpy, mdp, masks)
     identity = {Atom(name): name for name in masks}
     settled: dict[int, tuple[float, float]] = {}  # property index -> (value, seconds)
 
@@ -156,7 +164,7 @@ def check(model: Model, properties: Sequence[Property], counterexamples: bool = 
         cex = None
         t2 = time.perf_counter()
         if not holds and counterexamples:
-            cex = counterexample_for(model, p)
+            cex = counterexample_for(model, p, fast_invariants=reduce)
         t3 = time.perf_counter()
         results.append(PropertyResult(p.name, p.text, holds, t3 - t1, cex, value, t3 - t2))
     return Report("storm", model.n_states, model.n_transitions, time.perf_counter() - t0 + model.seconds, results)
@@ -241,9 +249,9 @@ def _pmin_by_cases(stormpy: Any, mdp: Any, cases: Sequence[str]) -> float | None
     return 1.0 - worst
 
 
-def counterexample_for(model: Model, p: Property):  # type: ignore[no-untyped-def]
+def counterexample_for(model: Model, p: Property, fast_invariants: bool = True):  # type: ignore[no-untyped-def]
     """A lasso violating ``p`` (checked with the exact lasso semantics)."""
-    lasso = find_lasso(model, Unary("!", p.formula))
+    lasso = find_lasso(model, Unary("!", p.formula), fast_invariants)
     if lasso is None:
         raise RuntimeError(f"the checker reports '{p.name}' violated but no violating lasso was found")
     states, loop = lasso
