@@ -764,6 +764,14 @@ def build_model(
     init_key = bytes(tree.initial_vector()[:rest_end])
     initial = sorted({add(b) for b in tree.successors_of_input(init_key)})
     env_next = _env_successor_table(lay.env)
+    # A state's successors depend only on its rest fields and on which env valuations may come
+    # next (the same for every valuation of the free inputs): states that differ only in the env
+    # values of their own tick share their row, which is computed once.
+    env_class: dict[bytes, int] = {}
+    seen_succ: dict[tuple[bytes, ...], int] = {}
+    for env_value, nxt in env_next.items():
+        env_class[env_value] = seen_succ.setdefault(tuple(nxt), len(seen_succ))
+    rows_done: dict[tuple[int, bytes], list[int]] = {}
     cache: dict[bytes, tuple[int, ...]] = {}
     caching, hits, misses = True, 0, 0
     offsets = array("q", [0])
@@ -773,6 +781,12 @@ def build_model(
     while i < len(states):
         sb = states[i]
         rest = sb[n_env:rest_end]
+        shared = rows_done.get((env_class[sb[:n_env]], rest))
+        if shared is not None:
+            targets.extend(shared)
+            offsets.append(len(targets))
+            i += 1
+            continue
         row: set[int] = set()
         for e2 in env_next[sb[:n_env]]:
             key = e2 + rest
@@ -788,10 +802,9 @@ def build_model(
             else:
                 hits += 1
             row.update(succ)
-        if len(row) == 1:
-            targets.extend(row)
-        else:
-            targets.extend(sorted(row))
+        ordered = sorted(row)
+        rows_done[(env_class[sb[:n_env]], rest)] = ordered
+        targets.extend(ordered)
         offsets.append(len(targets))
         i += 1
     seconds = time.perf_counter() - t0
