@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import RegularGridInterpolator
 
 from pipeinspect.config.loader import ConfigError
 from pipeinspect.config.scenario import Seabed
+
+if TYPE_CHECKING:
+    from scipy.interpolate import RegularGridInterpolator
 
 
 class Bathymetry:
@@ -65,4 +68,7 @@ def _load_grid(path: Path) -> RegularGridInterpolator:
         raise ConfigError(f"seabed.grid_file: {path}: depth has shape {depth.shape}, expected {(len(north), len(east))}")
     if not np.all(np.isfinite(depth)) or np.any(depth <= 0):
         raise ConfigError(f"seabed.grid_file: {path}: 'depth' must be finite and positive (metres, down)")
+    # only for a grid: scipy.interpolate is slow to import
+    from scipy.interpolate import RegularGridInterpolator
+
     return RegularGridInterpolator((north, east), depth, bounds_error=False, fill_value=None)
