@@ -262,6 +262,13 @@ def build_dtmc(model: Model, shape: MissionShape, rates: Rates) -> Dtmc:
             change_p[h] = np.where(staged, table[h, ctx_src, cur, 1 - cur], change_p[h])
         x_same = np.where(staged, cur == nxt, x_same)
         x_ready |= staged
+        # drop what this input made impossible (most transitions: inputs that cannot change in
+        # their context) before the next input is weighed; a group of leaf outcomes shares its
+        # env values, so it goes as a whole
+        keep = prob.max(axis=0) > 0.0
+        if not keep.all():
+            src, tgt, ctx_src, ctx_tgt, t_in = src[keep], tgt[keep], ctx_src[keep], ctx_tgt[keep], t_in[keep]
+            prob, change_p, x_same, x_ready = prob[:, keep], change_p[:, keep], x_same[keep], x_ready[keep]
     weight = _choice_weights(model, rates, src, tgt, m, f_phase, d_phase)
     prob *= weight[None, :]
     # most transitions are impossible under the rates (inputs that cannot change in their context)
