@@ -110,6 +110,41 @@ def _zone_hazards(scenario: Scenario, path: list[tuple[float, float]], pipe: Any
     return search, track
 
 
+def local_search_seconds(scenario: Scenario) -> tuple[float, float]:
+    """(flying the ring pattern, the Goto back from its end to the last known position): the
+    local search ends when its pattern is flown (``LocalSearch`` sets the search deadline), not
+    on ``search_timeout``, which only counts before the pattern is commanded."""
+    from pipeinspect.mission.behaviours.actions import ring_points, swath_at
+
+    p, v = scenario.mission, scenario.vehicle
+    swath = swath_at(scenario.sensors.sidescan.range, p.tracking_altitude)
+    pts = ring_points((0.0, 0.0), (1.0, 0.0), 1.0, swath, p.local_search_reach, p.local_search_sweep)
+    length = math.dist((0.0, 0.0), pts[0]) + sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
+    return length / v.cruise_speed, math.dist((0.0, 0.0), pts[-1]) / v.cruise_speed
+
+
+def popup_seconds(scenario: Scenario, depth: float) -> float:
+    """A GPS pop-up from tracking altitude: up to the surface, ``popup_duration`` there (the dive
+    back is part of the maneuver that follows)."""
+    p, v = scenario.mission, scenario.vehicle
+    return max(depth - p.tracking_altitude, 0.0) / v.max_vertical_speed + p.popup_duration
+
+
+def inspection_seconds(scenario: Scenario, length: float, depth: float, travelled: float) -> float:
+    """The inspection of a pipe ``length`` m long: [the pop-up before it, when ``popup_at`` has
+    it and ``travelled`` m since the launch reach ``popup_min_distance``: the Goto out to its
+    point, surfacing, the fix, the dive along the lead-in], the lead-in, then the route at the
+    inspection speed (``InspectSegments``)."""
+    from pipeinspect.mission.behaviours.actions import InspectSegments, NavigationFix
+
+    p, v = scenario.mission, scenario.vehicle
+    t = (InspectSegments.LEAD_IN + length) / p.inspection_speed
+    if "before_inspection" in p.popup_at and travelled >= p.popup_min_distance:
+        dive = 1.5 * max(depth - p.inspection_altitude, 0.0) / v.max_vertical_speed * p.inspection_speed
+        t += (NavigationFix.APPROACH + dive) / v.cruise_speed + popup_seconds(scenario, depth) + dive / p.inspection_speed
+    return t
+
+
 def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rates:
     """Prior rates from the scenario alone (no flown runs)."""
     world = World(scenario, base_dir)
@@ -126,7 +161,11 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
     gaps = [min(b, length) - max(a, 0.0) for a, b, level in (pipe.buried if pipe else []) if level >= 1.0]
     gap_times = [g / p.tracking_speed - p.lost_timeout for g in gaps if g / p.tracking_speed > p.lost_timeout] * 2
     t_pass = max(length / p.tracking_speed, tick)
-    track_from, track_to = t_first, t_first + 2.0 * t_pass + 2.0 * p.search_timeout
+    t_ring, t_back = local_search_seconds(scenario)
+    depth = world.seabed_depth(*v.start)
+    if "first_end" in p.popup_at and first_at + length >= p.popup_min_distance:
+        t_back += popup_seconds(scenario, depth)
+    track_from, track_to = t_first, t_first + 2.0 * t_pass + 2.0 * t_ring
     for f in scenario.faults:
         if f.kind == "sonar_dropout" and f.end is not None and pipe is not None:
             overlap = min(f.end, track_to) - max(f.time, track_from)
@@ -146,9 +185,10 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
         if f.kind == "battery_drop" and f.level is not None and f.level <= b.low_percent:
             battery = min(1.0, battery + _geometric(f.time / tick))
     zone_search, zone_track = _zone_hazards(scenario, path, pipe, tick)
-    depth = world.seabed_depth(*v.start)
     t_surface = max(depth - p.survey_altitude, 1.0) / v.max_vertical_speed + 10.0
-    n_wp = max(length / p.inspection_spacing, 1.0)
+    # the inspection (pop-up, lead-in, route) as done reports every spacing/speed s, the last one ending it
+    t_done = p.inspection_spacing / p.inspection_speed
+    n_wp = max(inspection_seconds(scenario, length, depth, first_at + 2.0 * length) / t_done, 1.0)
     wanted = len(world.pipelines) if p.pipelines == "all" else (1 if p.pipelines == "first" else int(p.pipelines))
     n_pipes = max(min(wanted, len(world.pipelines)), 1)
     more = 1.0 - 1.0 / n_pipes
@@ -166,7 +206,7 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
         },
         keys.SEARCH_EXPIRED_IN: {
             "*/*/*": Chain(0.0, 0.0),
-            f"{T}/{M_SEARCH}/*": Chain(_geometric(p.search_timeout / tick), 1.0),
+            f"{T}/{M_SEARCH}/*": Chain(_geometric(t_ring / tick), 1.0),  # the ring pattern flown
             f"{T}/{M_STEER}/0": Chain(0.0, 1.0),  # going back to the last known position: still expired
         },
         keys.NEAR_PIPE_IN: {"*/*/*": Chain(0.0, 0.0),
@@ -176,8 +216,8 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
             # a survey that crosses a pipe is not completed before it sees it (misses aside)
             f"{S}/{M_SEARCH}/*": Chain(0.0 if pipe is not None else _geometric(t_survey / tick), 0.0),
             f"{T}/{M_SEARCH}/*": Chain(_geometric(p.local_search_length * 3 / v.cruise_speed / tick), 0.0),
-            f"{T}/{M_STEER}/*": Chain(_geometric(p.local_search_length / v.cruise_speed / tick), 0.0),
-            f"{INS}/*/*": Chain(_geometric(p.inspection_spacing / p.inspection_speed / tick), 0.0),
+            f"{T}/{M_STEER}/*": Chain(_geometric(t_back / tick), 0.0),
+            f"{INS}/*/*": Chain(_geometric(t_done / tick), 0.0),
         },
         keys.SURFACED_IN: {"*/*/*": Chain(0.0, 0.0), f"*/{M_SURF}/*": Chain(_geometric(t_surface / tick), 1.0),
                            f"*/{M_STATION}/*": Chain(1.0, 1.0)},

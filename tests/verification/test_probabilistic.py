@@ -81,14 +81,19 @@ def test_storm_agrees_with_monte_carlo_on_the_same_chain(model, default_rates) -
     assert t_mc == pytest.approx(rep.value("e_time_s") / rates.tick_s, rel=0.12)
 
 
-def test_longer_search_timer_raises_success_and_time(model) -> None:  # type: ignore[no-untyped-def]
+def test_a_wider_local_search_raises_success_and_time(model) -> None:  # type: ignore[no-untyped-def]
+    """The ring local search ends when its pattern is flown: its reach (more rings) sets how long
+    it lasts, hence how often a buried gap is taken for an end; the search timer does not."""
     base = load_scenario(ROOT / "scenarios" / "default.yaml")
     values = []
-    for timeout in (40.0, 120.0, 400.0):
-        rep = check(model, MISSION_SHAPE, rates_from_scenario(with_field(base, "mission.search_timeout", timeout)), PCTL)
+    for reach in (20.0, 110.0, 200.0):
+        rep = check(model, MISSION_SHAPE, rates_from_scenario(with_field(base, "mission.local_search_reach", reach)), PCTL)
         values.append((rep.value("p_success"), rep.value("e_time_s")))
     assert values[0][0] < values[1][0] < values[2][0]
     assert values[0][1] < values[1][1] < values[2][1]
+    timers = [check(model, MISSION_SHAPE, rates_from_scenario(with_field(base, "mission.search_timeout", t)), PCTL)
+              for t in (40.0, 400.0)]
+    assert timers[0].value("e_time_s") == pytest.approx(timers[1].value("e_time_s"))
 
 
 def test_battery_fault_makes_failsafe_likely(model) -> None:  # type: ignore[no-untyped-def]

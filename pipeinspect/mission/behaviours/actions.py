@@ -345,33 +345,43 @@ class LocalSearch(ManeuverLeaf):
     def _pattern(self, tracker: PipeTracker, state: VehicleState) -> tuple[FollowPath, float]:
         p = self.ctx.params
         assert tracker.frontier is not None
-        fn, fe = tracker.frontier
         d = tracker.direction or (math.cos(state.psi), math.sin(state.psi))
-        right = (-d[1], d[0])
         swath = search_swath(self.ctx)
-        radii = search_radii(swath, p.local_search_reach)
-        tracker.reach = radii[-1] + swath
-        sweep = math.radians(p.local_search_sweep)
-        n_pts = max(4, math.ceil(2 * sweep / math.radians(10.0)))
-        side = tracker.side or 1.0
-        pts: list[tuple[float, float]] = []
-        for k, r in enumerate(radii):
-            sign = side if k % 2 == 0 else -side  # start on the vehicle's side, alternate
-            for j in range(n_pts + 1):
-                a = sign * (sweep - 2 * sweep * j / n_pts)
-                pts.append((fn + r * (math.cos(a) * d[0] + math.sin(a) * right[0]),
-                            fe + r * (math.cos(a) * d[1] + math.sin(a) * right[1])))
+        tracker.reach = search_radii(swath, p.local_search_reach)[-1] + swath
+        pts = ring_points(tracker.frontier, d, tracker.side or 1.0, swath, p.local_search_reach, p.local_search_sweep)
         here = (state.north, state.east)
         length = math.dist(here, pts[0]) + sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
         z, units = _survey_z(p.survey_depth, p.tracking_altitude)
         return follow_path(self.ctx, pts, z, units, self.ctx.scenario.vehicle.cruise_speed), length
 
 
+def ring_points(centre: tuple[float, float], direction: tuple[float, float], side: float, swath: float,
+                reach: float, sweep_deg: float) -> list[tuple[float, float]]:
+    """The local search's arcs about ``centre`` (the last fresh detection), ``sweep_deg`` either
+    side of ``direction``, the first on ``side`` (+1 right, -1 left), alternating."""
+    fn, fe = centre
+    d = direction
+    right = (-d[1], d[0])
+    sweep = math.radians(sweep_deg)
+    n_pts = max(4, math.ceil(2 * sweep / math.radians(10.0)))
+    pts: list[tuple[float, float]] = []
+    for k, r in enumerate(search_radii(swath, reach)):
+        sign = side if k % 2 == 0 else -side  # start on the vehicle's side, alternate
+        for j in range(n_pts + 1):
+            a = sign * (sweep - 2 * sweep * j / n_pts)
+            pts.append((fn + r * (math.cos(a) * d[0] + math.sin(a) * right[0]),
+                        fe + r * (math.cos(a) * d[1] + math.sin(a) * right[1])))
+    return pts
+
+
 def search_swath(ctx: MissionContext) -> float:
     """Ground range of the side-scan's swath edge at the tracking altitude (m)."""
-    rng = ctx.scenario.sensors.sidescan.range
-    alt = ctx.params.tracking_altitude
-    return math.sqrt(max(rng * rng - alt * alt, 1.0))
+    return swath_at(ctx.scenario.sensors.sidescan.range, ctx.params.tracking_altitude)
+
+
+def swath_at(sidescan_range: float, altitude: float) -> float:
+    """Ground range of a side-scan's swath edge at ``altitude`` (m)."""
+    return math.sqrt(max(sidescan_range * sidescan_range - altitude * altitude, 1.0))
 
 
 def search_radii(swath: float, reach: float) -> list[float]:
