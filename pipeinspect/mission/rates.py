@@ -282,6 +282,8 @@ def calibrate(tree_logs: Iterable[Path], prior: Rates, inputs: Iterable[str], le
     leaves = set(leaves)
     counts: dict[str, dict[str, list[list[int]]]] = {k: defaultdict(lambda: [[0, 0], [0, 0]]) for k in inputs}
     outcome_counts: dict[str, dict[str, int]] = {leaf: defaultdict(int) for leaf in leaves}
+    phased = {leaf for leaf in leaves if any("/" in k.partition(":")[2] or ("/" in k and ":" not in k)
+                                             for k in prior.outcomes.get(leaf, {}))}
     ended_by_redetection = ended_by_timer = 0
     redetect_ticks = 0
     runs = 0
@@ -306,11 +308,13 @@ def calibrate(tree_logs: Iterable[Path], prior: Rates, inputs: Iterable[str], le
                     elif v.get(keys.SEARCH_EXPIRED_IN) and not prev.get(keys.SEARCH_EXPIRED_IN):
                         ended_by_timer += 1
                         loss_start = None
-                # outcomes of a tick with the maneuver done, and (apart) of one without
+                # outcomes of a tick with the maneuver done, and (apart) of one without; keyed
+                # STATUS/phase where the prior tells same-status outcomes apart by the phase
                 qualifier = "" if v.get(keys.MANEUVER_DONE_IN) else f"{keys.MANEUVER_DONE_IN}=0:"
                 for leaf in leaves & active:
                     if leaf in status:
-                        outcome_counts[leaf][qualifier + status[leaf]] += 1
+                        phase = f"/{v.get(keys.PHASE, S)}" if leaf in phased else ""
+                        outcome_counts[leaf][qualifier + status[leaf] + phase] += 1
             prev = dict(v)
     table: dict[str, dict[str, Chain]] = {}
     for k in inputs:

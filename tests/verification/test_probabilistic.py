@@ -224,3 +224,21 @@ def test_calibration_counts_outcomes_with_and_without_done(tmp_path: Path, defau
     assert table["FAILURE"] == pytest.approx(0.4, abs=0.08)
     assert table[f"{keys.MANEUVER_DONE_IN}=0:FAILURE"] == pytest.approx(0.01, abs=0.006)
     assert table["FAILURE"] + table["RUNNING"] == pytest.approx(1.0)
+
+
+def test_calibration_keeps_outcomes_apart_by_phase(tmp_path: Path, default_rates: Rates) -> None:
+    """``next_pipe`` always succeeds; whether the mission ends or goes on to another pipe is in the
+    phase after the tick — the measured weights keep the prior's ``SUCCESS/phase`` keys."""
+    env = [e.name for e in mission_environment()]
+    lines = []
+    for tick in range(1, 41):
+        phase = "search" if tick % 4 == 0 else "end"  # another pipe after one inspection in four
+        vars_ = {k: False for k in env} | {keys.PHASE: phase, keys.STATUS: "m_inspect", keys.REVERSED: True,
+                                           keys.MANEUVER_DONE_IN: True}
+        lines.append(json.dumps({"tick": tick, "t": float(tick), "vars": vars_, "active_on": ["next_pipe"],
+                                 "active_off": [], "status": {"next_pipe": "SUCCESS"}}))
+    path = tmp_path / "run.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    table = calibrate([path], default_rates, env, ["next_pipe"]).outcomes["next_pipe"]
+    # the first tick has no previous one: ticks 2..40, ten of them with phase search
+    assert table == {"SUCCESS/end": pytest.approx(29 / 39), "SUCCESS/search": pytest.approx(10 / 39)}
