@@ -176,8 +176,7 @@ def quotient(stormpy: Any, mdp: Any, masks: dict[str, np.ndarray]) -> Any:
     and 574,496 choices become tens of states: the labels see a few variables, the model carries
     every node's status). Every property is checked on it; counterexamples come from the
     explicit model."""
-    from stormpy.core._transformation import perform_bisimulation
-    from stormpy.transformations import BisimulationType
+    from stormpy.transformations import BisimulationType, perform_bisimulation
 
     # several formulas: with a single one Storm would also make its target states absorbing
     formulas = stormpy.parse_properties(";".join(f'Pmin=? [G "{name}"]' for name in ("init", *masks)))
@@ -227,7 +226,7 @@ def fairness_cases(model: Model, formula: Formula, labels: dict[bytes, str],
                 visit.append(d)  # G F d
         if not stay.any():
             continue
-        # F G first: Storm 1.x's HOA parser rejects some generalised acceptances in other orders
+        # F G first: the installed Storm's HOA parser rejects some generalised acceptances in other orders
         parts = ([] if stay.all() else [f'F G "{label(stay)}"']) + [f'G F "{label(v)}"' for v in visit]
         cases.append(" & ".join(parts) if parts else "true")
     return cases
