@@ -178,6 +178,8 @@ def quotient(stormpy: Any, mdp: Any, masks: dict[str, np.ndarray]) -> Any:
     explicit model."""
     from stormpy.transformations import BisimulationType, perform_bisimulation
 
+    if not masks:  # no label to respect (no property uses Storm)
+        return mdp
     # several formulas: with a single one Storm would also make its target states absorbing
     formulas = stormpy.parse_properties(";".join(f'Pmin=? [G "{name}"]' for name in ("init", *masks)))
     return perform_bisimulation(mdp, formulas, bisimulation_type=BisimulationType.STRONG)
