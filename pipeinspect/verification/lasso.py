@@ -12,7 +12,8 @@ normal form and split into its top-level conjuncts:
   whole, 2 without its fairness conjuncts).
 
 The product graph is a ``scipy.sparse`` matrix built from numpy masks; reachability and
-shortest paths are level-synchronous BFS on it, SCCs come from ``scipy.sparse.csgraph``, and
+shortest paths are level-synchronous BFS on it, SCCs come from ``scipy.sparse.csgraph`` (imported
+only for this search), and
 Streett pairs are resolved by Emerson–Lei refinement (drop the ``!p`` states of an SCC that
 misses ``q``, split again). The prefix is a shortest path to the nearest fair SCC; the loop
 visits each acceptance set by shortest paths inside that SCC.
@@ -21,15 +22,17 @@ visits each acceptance set by shortest paths inside that SCC.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from .buchi import to_automaton
 from .labels import atom_mask
 from .ltl import Atom, Binary, Const, Formula, Unary, nnf
 from .model import Model
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 
 def prop_mask(model: Model, f: Formula, cache: dict[Atom, np.ndarray] | None = None) -> np.ndarray | None:
@@ -116,9 +119,12 @@ def split_fairness(model: Model, negated: Formula) -> _Fairness:
     return _Fairness(buchi, cob, streett, residual)
 
 
-def _bfs(graph: sparse.csr_matrix, sources: np.ndarray, within: np.ndarray | None = None,
+def _bfs(graph: Any, sources: np.ndarray, within: np.ndarray | None = None,
          goal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """Level-synchronous BFS: (distance, predecessor, first goal node reached or -1).
+
+    ``graph`` is anything with CSR ``indptr``/``indices`` and a ``shape`` (a scipy matrix, or the
+    model's own successor arrays: :class:`_Successors`).
 
     ``within`` (bool per node) restricts the nodes entered; ``goal`` (bool per node) stops at
     the first level that reaches it (sources themselves are not goals).
@@ -162,20 +168,24 @@ def _path(pred: np.ndarray, node: int) -> list[int]:
     return out[::-1]
 
 
-def model_graph(model: Model) -> sparse.csr_matrix:
-    """The model's transition graph as a CSR matrix (its offsets/targets already are one)."""
-    if model._graph is None:
-        n = model.n_states
-        model._graph = sparse.csr_matrix(
-            (np.ones(model.n_transitions, dtype=np.int8), model.targets, model.offsets), shape=(n, n))
-    return model._graph
+@dataclass(frozen=True)
+class _Successors:
+    """The model's successor arrays read as a CSR graph (they already are one): no scipy needed."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (len(self.indptr) - 1, len(self.indptr) - 1)
 
 
 def invariant_lasso(model: Model, bad: np.ndarray) -> tuple[list[int], int] | None:
     """A lasso reaching a ``bad`` state (the negation of an invariant ``G p``): a shortest path to
-    the nearest bad state, then a shortest path on to the nearest state on a cycle, and a shortest
-    cycle through it. None if no bad state is reachable. No product automaton is needed."""
-    graph = model_graph(model)
+    the nearest bad state, then a shortest cycle through it — or, where that state is on no
+    cycle, through the first state on one along its first successors. None if no bad state is
+    reachable. No product automaton (and no scipy) is needed."""
+    graph = _Successors(model.offsets, model.targets)
     initial = np.asarray(model.initial, dtype=np.int64)
     hit_initial = initial[bad[initial]]
     if hit_initial.size:
@@ -185,25 +195,20 @@ def invariant_lasso(model: Model, bad: np.ndarray) -> tuple[list[int], int] | No
         if hit < 0:
             return None
     prefix = _path(pred, hit)
-    ncomp, label = csgraph.connected_components(graph, directed=True, connection="strong")
-    size = np.bincount(label, minlength=ncomp)
-    cyclic = (size > 1)[label] | (graph.diagonal() != 0)
-    if cyclic[hit]:
-        entry = hit
-    else:
-        _, pred2, entry = _bfs(graph, np.array([hit]), goal=cyclic)
-        prefix += _path(pred2, entry)[1:]
-    # the shortest cycle through the entry, inside its SCC
-    succ = graph.indices[graph.indptr[entry]:graph.indptr[entry + 1]]
-    if entry in succ:
-        cycle: list[int] = []
-    else:
-        inside = label == label[entry]
+    entry = hit
+    for _ in range(model.n_states):  # an infinite walk of a finite graph meets a cycle within n steps
+        succ = graph.indices[graph.indptr[entry]:graph.indptr[entry + 1]]
+        if entry in succ:
+            return [int(k) for k in prefix], len(prefix) - 1  # a self-loop
         back = np.zeros(model.n_states, dtype=bool)
         back[entry] = True
-        _, pred3, _ = _bfs(graph, succ[inside[succ]], inside, back)
-        cycle = _path(pred3, entry)[:-1]
-    return [int(k) for k in prefix + cycle], len(prefix) - 1
+        _, pred2, found = _bfs(graph, succ, goal=back)
+        if found >= 0:  # the shortest cycle through the entry
+            cycle = _path(pred2, entry)[:-1]
+            return [int(k) for k in prefix + cycle], len(prefix) - 1
+        entry = int(succ[0])  # on no cycle: one step on
+        prefix.append(entry)
+    raise RuntimeError("internal error: no cycle after the violating state")
 
 
 def find_lasso(model: Model, negated: Formula, fast_invariants: bool = True) -> tuple[list[int], int] | None:
@@ -217,6 +222,8 @@ def find_lasso(model: Model, negated: Formula, fast_invariants: bool = True) -> 
         bad = prop_mask(model, eventually.arg)
         if bad is not None:  # !G p: reach a !p state
             return invariant_lasso(model, bad)
+    from scipy import sparse
+
     fair = split_fairness(model, negated)
     aut = to_automaton(fair.residual)
     n, nq = model.n_states, len(aut.labels)
@@ -289,6 +296,8 @@ def _fair_scc(graph: sparse.csr_matrix, candidates: np.ndarray, accept: list[np.
               streett: list[tuple[np.ndarray, np.ndarray]], dist: np.ndarray) -> np.ndarray | None:
     """Members of a non-trivial SCC (within ``candidates``) meeting every acceptance set and
     Streett pair, the nearest to the source; None if there is none."""
+    from scipy.sparse import csgraph
+
     cand = candidates
     while cand.size:
         sub = graph[cand][:, cand]

@@ -18,7 +18,6 @@ import time
 from array import array
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import py_trees
@@ -715,7 +714,6 @@ class Model:
     seconds: float
     compiled: CompiledTree
     _matrix: np.ndarray | None = None
-    _graph: Any = None  # the transition graph as a scipy CSR matrix (lasso.model_graph), made once
 
     @property
     def n_states(self) -> int:
