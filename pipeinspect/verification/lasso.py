@@ -119,12 +119,12 @@ def split_fairness(model: Model, negated: Formula) -> _Fairness:
     return _Fairness(buchi, cob, streett, residual)
 
 
-def _bfs(graph: Any, sources: np.ndarray, within: np.ndarray | None = None,
+def bfs(graph: Any, sources: np.ndarray, within: np.ndarray | None = None,
          goal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """Level-synchronous BFS: (distance, predecessor, first goal node reached or -1).
 
     ``graph`` is anything with CSR ``indptr``/``indices`` and a ``shape`` (a scipy matrix, or the
-    model's own successor arrays: :class:`_Successors`).
+    model's own successor arrays: :class:`CsrArrays`).
 
     ``within`` (bool per node) restricts the nodes entered; ``goal`` (bool per node) stops at
     the first level that reaches it (sources themselves are not goals).
@@ -169,7 +169,7 @@ def _path(pred: np.ndarray, node: int) -> list[int]:
 
 
 @dataclass(frozen=True)
-class _Successors:
+class CsrArrays:
     """The model's successor arrays read as a CSR graph (they already are one): no scipy needed."""
 
     indptr: np.ndarray
@@ -185,13 +185,13 @@ def invariant_lasso(model: Model, bad: np.ndarray) -> tuple[list[int], int] | No
     the nearest bad state, then a shortest cycle through it — or, where that state is on no
     cycle, through the first state on one along its first successors. None if no bad state is
     reachable. No product automaton (and no scipy) is needed."""
-    graph = _Successors(model.offsets, model.targets)
+    graph = CsrArrays(model.offsets, model.targets)
     initial = np.asarray(model.initial, dtype=np.int64)
     hit_initial = initial[bad[initial]]
     if hit_initial.size:
         hit, pred = int(hit_initial[0]), np.full(model.n_states, -1, dtype=np.int64)
     else:
-        _, pred, hit = _bfs(graph, initial, goal=bad)
+        _, pred, hit = bfs(graph, initial, goal=bad)
         if hit < 0:
             return None
     prefix = _path(pred, hit)
@@ -202,7 +202,7 @@ def invariant_lasso(model: Model, bad: np.ndarray) -> tuple[list[int], int] | No
             return [int(k) for k in prefix], len(prefix) - 1  # a self-loop
         back = np.zeros(model.n_states, dtype=bool)
         back[entry] = True
-        _, pred2, found = _bfs(graph, succ, goal=back)
+        _, pred2, found = bfs(graph, succ, goal=back)
         if found >= 0:  # the shortest cycle through the entry
             cycle = _path(pred2, entry)[:-1]
             return [int(k) for k in prefix + cycle], len(prefix) - 1
@@ -253,7 +253,7 @@ def find_lasso(model: Model, negated: Formula, fast_invariants: bool = True) -> 
     r, c = np.concatenate(rows), np.concatenate(cols)
     graph = sparse.csr_matrix((np.ones(r.size, dtype=np.int8), (r, c)), shape=(size, size))
     graph.sum_duplicates()
-    dist, pred, _ = _bfs(graph, np.array([source]))
+    dist, pred, _ = bfs(graph, np.array([source]))
     reach = dist >= 0
     reach[source] = False
     state_of = np.arange(size) % n
@@ -274,19 +274,19 @@ def find_lasso(model: Model, negated: Formula, fast_invariants: bool = True) -> 
     for t in targets:
         if t[loop[-1]]:
             continue
-        _, p, hit = _bfs(graph, np.array([loop[-1]]), inside, t & inside)
+        _, p, hit = bfs(graph, np.array([loop[-1]]), inside, t & inside)
         loop.extend(_path(p, hit)[1:])
     back = np.zeros(size, dtype=bool)
     back[entry] = True
     cur = loop[-1]
     if cur != entry:
-        _, p, hit = _bfs(graph, np.array([cur]), inside, back)
+        _, p, hit = bfs(graph, np.array([cur]), inside, back)
         loop.extend(_path(p, hit)[1:-1])
     else:  # back from the entry itself: a self-loop, or the shortest cycle through it
         succ = graph.indices[graph.indptr[entry]:graph.indptr[entry + 1]]
         succ = succ[inside[succ]]
         if entry not in succ:
-            _, p, hit = _bfs(graph, succ, inside, back)
+            _, p, hit = bfs(graph, succ, inside, back)
             loop.extend(_path(p, hit)[:-1])
     run = prefix[:-1] + loop
     return [int(state_of[k]) for k in run], len(prefix) - 1

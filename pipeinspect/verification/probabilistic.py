@@ -30,6 +30,7 @@ from typing import Any, TypeVar
 import numpy as np
 import yaml
 
+from .lasso import CsrArrays, bfs
 from .ltl import Atom, Binary, Const, Formula, PropertyError, Unary, parse
 from .model import Model
 
@@ -319,26 +320,23 @@ def build_dtmc(model: Model, shape: MissionShape, rates: Rates) -> Dtmc:
     rows = np.concatenate(rows_l)
     cols = np.concatenate(cols_l)
     vals = np.concatenate(vals_l)
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import breadth_first_order
-
     n_full = n * 6 * stages
     first = np.asarray(model.initial, dtype=np.int64)
     first_w = _choice_weights(model, rates, np.zeros(len(first), dtype=np.int64), first, m, f_phase, d_phase)
     keep_first = first_w > 0.0
     first, first_w = first[keep_first], first_w[keep_first] / first_w[keep_first].sum()
     initial_full = [int(pid(i, NONE, 0, 0)) for i in first]
-    graph = sp.csr_matrix((vals, (rows, cols)), shape=(n_full, n_full))  # sums duplicates
-    reach = np.zeros(n_full, dtype=bool)
-    for s0 in initial_full:
-        reach[breadth_first_order(graph, s0, directed=True, return_predecessors=False)] = True
+    # duplicates summed, entries sorted by (row, column): a CSR graph for the reachability search
+    edge, where = np.unique(rows * n_full + cols, return_inverse=True)
+    vals = np.bincount(where, weights=vals)
+    rows, cols = edge // n_full, edge % n_full
+    dist, _, _ = bfs(CsrArrays(np.searchsorted(rows, np.arange(n_full + 1)), cols),
+                      np.asarray(initial_full, dtype=np.int64))
+    reach = dist >= 0
     kept = np.flatnonzero(reach)
-    sub = graph[kept][:, kept].tocsr()
-    sub.sort_indices()
-    coo = sub.tocoo()
-    rows, cols, vals = coo.row.astype(np.int64), coo.col.astype(np.int64), coo.data
-    order = np.lexsort((cols, rows))
-    rows, cols, vals = rows[order], cols[order], vals[order]
+    inside = reach[rows] & reach[cols]
+    renumber = np.cumsum(reach) - 1  # increasing: the kept entries stay sorted
+    rows, cols, vals = renumber[rows[inside]], renumber[cols[inside]], vals[inside]
     sums = np.bincount(rows, weights=vals, minlength=len(kept))
     max_err = float(np.max(np.abs(sums - 1.0))) if len(sums) else 0.0
     vals = vals / sums[rows]
