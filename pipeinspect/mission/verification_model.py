@@ -19,6 +19,7 @@ from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
 from pipeinspect.mission import keys
+from pipeinspect.mission.behaviours.actions import NextPipe
 from pipeinspect.mission.context import MissionContext
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
@@ -31,8 +32,10 @@ MODEL_VARIABLES = (keys.PHASE, keys.STATUS, keys.FAILSAFE_FIRED, keys.REVERSED, 
 def mission_environment() -> tuple[EnvInput, ...]:
     """The environment inputs and their update rules.
 
-    The battery never recovers (``batteryLow`` latches), nor does the budget for another pipe
-    (``budgetShort``); every other input may change at any tick — the pipe may appear, be lost, the timers expire and maneuvers finish whenever.
+    The battery never recovers (``batteryLow`` latches); every other input may change at any
+    tick — the pipe may appear, be lost, the timers expire and maneuvers finish whenever.
+    ``budgetShort`` is not an input of the model: the one leaf that reads it (the survey) may
+    end at any tick in its abstraction.
     """
     return (
         boolean_input(keys.BATTERY_LOW_IN, latch=True),
@@ -43,7 +46,6 @@ def mission_environment() -> tuple[EnvInput, ...]:
         boolean_input(keys.NEAR_PIPE_IN),
         boolean_input(keys.MANEUVER_DONE_IN),
         boolean_input(keys.SURFACED_IN),
-        boolean_input(keys.BUDGET_SHORT_IN, latch=True),  # the budget only shrinks: once short, the search ends
     )
 
 
@@ -76,6 +78,9 @@ def make_replay_tree(mutation: TreeMutation | None = None) -> tuple[
     hidden fact the abstraction leaves open; a leaf that still does not follow is a reported
     mismatch. The replay scripts no detections, so an empty inspection list is replaced by one
     segment (what the stored positions would give); the abstraction does not see the list.
+    ``choices`` (leaf -> outcome index) drives the choice after an inspection: another pipe
+    (``next_pipe``'s second outcome) is wanted or not — the scenario's ``pipelines`` policy,
+    which the abstraction leaves open.
     """
     root, ctx = build_for_model(namespace=f"/mission_replay_{next(_NAMESPACES)}")
     if mutation is not None:
@@ -86,14 +91,24 @@ def make_replay_tree(mutation: TreeMutation | None = None) -> tuple[
         reader.register_key(key, access=py_trees.common.Access.READ)
     leaves = {n.name: n for n in root.iterate() if not n.children}
     forced: list[py_trees.behaviour.Behaviour] = []
+    forced_wanted: list[py_trees.behaviour.Behaviour] = []
     store = py_trees.blackboard.Blackboard.storage
     inspection = f"{ctx.namespace.rstrip('/')}/{keys.INSPECTION}"
 
-    def apply_inputs(tick: int, env_values: dict[str, Value], outcomes: dict[str, str] | None = None) -> None:
+    def apply_inputs(tick: int, env_values: dict[str, Value], outcomes: dict[str, str] | None = None,
+                     choices: dict[str, int] | None = None) -> None:
         backend.advance(1.0)
-        ctx.overrides = {k: bool(v) for k, v in env_values.items()}
+        # the budget is never short in the replay (the survey's choice to end is driven through done())
+        ctx.overrides = {keys.BUDGET_SHORT_IN: False, **{k: bool(v) for k, v in env_values.items()}}
         while forced:
             vars(forced.pop()).pop("done", None)
+        while forced_wanted:
+            vars(forced_wanted.pop()).pop("_wanted", None)
+        for name, index in (choices or {}).items():
+            leaf = leaves.get(name)
+            if isinstance(leaf, NextPipe):
+                leaf._wanted = (lambda _tracker, w=index == 1: w)  # type: ignore[method-assign,misc]
+                forced_wanted.append(leaf)
         if not store.get(inspection):  # the replay stores no detections: one segment stands for them
             store[inspection] = [(0.0, 0.0)]
         for name, status in (outcomes or {}).items():
@@ -137,7 +152,8 @@ class MissionHarness:
     * model variables ``phase``/``status``: the enums ``keys.Phase``/``keys.Status`` of the value
       (``status`` = ``"none"`` stays the string); booleans as they are;
     * the concrete context the abstraction leaves open: every tick the clock advances 1 s and
-      ``maneuverFailed``/``pipeDetected`` are random (they only re-command); at the start of some
+      ``maneuverFailed``/``pipeDetected`` are random (they only re-command), and so is
+      ``budgetShort`` (not a model input: the survey's abstraction may end at any tick); at the start of some
       histories (a fresh leaf; about one in seven) the vehicle moves to a random pose at depth, the detector delivers
       0–3 detections along a random straight pipe (the tracker is empty, has a frontier, or a
       line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints.
@@ -160,7 +176,8 @@ class MissionHarness:
     def prepare(self, rng: Any, fresh: bool) -> None:
         b = self.backend
         b.advance(1.0)
-        self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5}
+        self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5,
+                       keys.BUDGET_SHORT_IN: rng.random() < 0.1}
         if not fresh or (self._prepared and rng.random() > 0.15):
             return  # a new concrete context for about one fresh start in seven (the topics ticks are costly)
         self._prepared = True
