@@ -60,6 +60,7 @@ CROSS_SEARCHING = 40.0  # … and while searching for the continuation (pipes be
 MIN_TRACK_POSITIONS = 10  # fresh positions a track needs to be a pipe when the inspection saw nothing of it
 SUPERSEDED = 6.0  # m: a tracking position this near an inspection position was measured again, better
 ISOLATED = 10.0  # m: a stored position with fewer than two others this near is not on a pipe track
+ROUTE_TOLERANCE = 1.5  # m an inspection leg may pass beside the positions it skips
 ON_LINE = 5.0  # m: a stored position this far from the line of its neighbours is an outlier
 NEIGHBOURHOOD = 15.0  # m of arc either side that define that line
 END_OVERSHOOT = 8.0  # m the inspection runs past each end of the stored positions
@@ -668,13 +669,18 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
         sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
         keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
     chain = chain[np.array(keep)]
-    out = [(float(chain[0, 0]), float(chain[0, 1]))]
-    for n, e in chain[1:]:
-        if math.dist(out[-1], (n, e)) >= spacing:
-            out.append((float(n), float(e)))
-    if len(chain) > 1 and out[-1] != (float(chain[-1, 0]), float(chain[-1, 1])):
-        out.append((float(chain[-1, 0]), float(chain[-1, 1])))
-    return out
+    # Thinned to ``spacing``, but never so that a leg of the route passes farther than
+    # ROUTE_TOLERANCE from a cluster it skips (the corner of a sharp bend).
+    kept = [0]
+    for j in range(1, len(chain)):
+        k = kept[-1]
+        if j - k > 1 and max(_off_segment(chain[i], chain[k], chain[j]) for i in range(k + 1, j)) > ROUTE_TOLERANCE:
+            kept.append(j - 1)
+        if math.dist(chain[kept[-1]], chain[j]) >= spacing:
+            kept.append(j)
+    if kept[-1] != len(chain) - 1:
+        kept.append(len(chain) - 1)
+    return [(float(chain[i, 0]), float(chain[i, 1])) for i in kept]
 
 
 def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:
@@ -684,6 +690,14 @@ def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:
     if n < 1e-9:
         return math.hypot(float(p[0] - a[0]), float(p[1] - a[1]))
     return abs(float(d[0] * (p[1] - a[1]) - d[1] * (p[0] - a[0]))) / n
+
+
+def _off_segment(p: NDArray, a: NDArray, b: NDArray) -> float:
+    """Distance of ``p`` from the segment from ``a`` to ``b``."""
+    d = b - a
+    n2 = float(d @ d)
+    t = 0.0 if n2 < 1e-18 else min(max(float((p - a) @ d) / n2, 0.0), 1.0)
+    return math.hypot(float(p[0] - a[0] - t * d[0]), float(p[1] - a[1] - t * d[1]))
 
 
 def _order_along(backbone: list[tuple[float, float]], extra: list[tuple[float, float]], spacing: float) -> list[tuple[float, float]]:
