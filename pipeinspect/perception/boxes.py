@@ -67,8 +67,16 @@ def iou_matrix(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.flo
     return np.where(union > 0.0, inter / np.where(union > 0.0, union, 1.0), 0.0)
 
 
-def nms(boxes: NDArray[np.float64], scores: NDArray[np.float64], iou_threshold: float) -> NDArray[np.intp]:
-    """Greedy NMS: indices of the kept boxes, highest score first."""
+def nms(
+    boxes: NDArray[np.float64], scores: NDArray[np.float64], iou_threshold: float,
+    angles: NDArray[np.float64] | None = None, min_angle_diff: float = math.radians(30.0),
+) -> NDArray[np.intp]:
+    """Greedy NMS: indices of the kept boxes, highest score first.
+
+    With ``angles`` (streak directions, modulo π) a box suppresses only boxes that overlap it
+    *and* run within ``min_angle_diff`` of its direction: two pipes crossing in one tile have
+    heavily overlapping boxes (IoU 0.4 is common) but different directions.
+    """
     boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
     order = np.argsort(-np.asarray(scores, dtype=float), kind="stable")
     keep: list[int] = []
@@ -77,8 +85,12 @@ def nms(boxes: NDArray[np.float64], scores: NDArray[np.float64], iou_threshold: 
         keep.append(i)
         if order.size == 1:
             break
-        ious = iou_matrix(boxes[i : i + 1], boxes[order[1:]])[0]
-        order = order[1:][ious <= iou_threshold]
+        rest = order[1:]
+        suppress = iou_matrix(boxes[i : i + 1], boxes[rest])[0] > iou_threshold
+        if angles is not None:
+            d = np.abs(np.asarray(angles, dtype=float)[rest] - float(angles[i])) % math.pi
+            suppress &= np.minimum(d, math.pi - d) < min_angle_diff
+        order = rest[~suppress]
     return np.asarray(keep, dtype=np.intp)
 
 

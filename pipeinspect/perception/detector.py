@@ -167,8 +167,9 @@ class OnnxDetector:
         xyxy = np.stack([
             np.clip(cx - w / 2, 0, ww), np.clip(cy - h / 2, 0, hh), np.clip(cx + w / 2, 0, ww), np.clip(cy + h / 2, 0, hh)
         ], axis=1)
-        keep = nms(xyxy, scores, self.nms_threshold)[: self.max_detections]
         if orient is None:
+            keep = nms(xyxy, scores, self.nms_threshold)[: self.max_detections]
             return to_boxes(xyxy[keep], scores[keep])
         angles = (0.5 * np.arctan2(orient[1, ys, xs], orient[0, ys, xs])) % np.pi
+        keep = nms(xyxy, scores, self.nms_threshold, angles)[: self.max_detections]
         return to_boxes(xyxy[keep], scores[keep], angles[keep])

@@ -27,7 +27,7 @@ def add_parser(subparsers: Any) -> None:
     tr.add_argument("--eval-tiles", type=flags.integer(0, 1_000_000), default=300,
                     help="held-out tiles evaluated after training")
     tr.add_argument("--data-dir", default=None, help="keep the generated tiles here (reused when the config matches)")
-    tr.add_argument("--init", default=None, help="continue from a saved run's weights (the .pt beside its ONNX)")
+    tr.add_argument("--init", default=None, help="continue from a saved run's weights (the .pt beside its ONNX, or an ONNX export itself)")
     tr.add_argument("--budget-min", type=flags.real(0.0, 7 * 24 * 60.0, lo_open=True), default=40.0,
                     help="wall-clock budget (generation + training): the schedule is compressed to fit")
     ev = sub.add_parser("eval", help="AP50, recall, precision, centre error, latency")

@@ -70,6 +70,10 @@ class DatasetConfig:
     display_chains: bool = True  # False: the simulator's own display (its look only)
     box_pad_px: tuple[float, float] = (3.0, 1.5)  # tile pixels added around the pipe's footprint (x, y)
     min_box_px: float = 8.0  # a footprint shorter than this in both directions is not labelled
+    # A box is at least this many tile pixels (1.5 stride-8 cells) across in both directions, about
+    # the footprint's centre: a perpendicular crossing lasts a few pings and a near-parallel pipe a
+    # few samples, and at 6–8 px a 2 px error already fails IoU 0.5 although the centre is on the pipe.
+    min_box_side_px: float = 12.0
 
 
 @dataclass(frozen=True)
@@ -291,11 +295,19 @@ def _objects(fp: Footprint, sx: float, sy: float, cfg: DatasetConfig, heading: f
         cxy = float(np.mean((x - x.mean()) * (y - y.mean())))
         theta = 0.5 * math.atan2(2 * cxy, cxx - cyy) % math.pi
         width = 2 * n * sx if two_sided else n * sx
-        box = (max(x0 - pad_x, 0.0), max(y0 - pad_y, 0.0), min(x1 + pad_x, width), min(y1 + pad_y, p * sy))
+        x0, x1 = _at_least(x0 - pad_x, x1 + pad_x, cfg.min_box_side_px)
+        y0, y1 = _at_least(y0 - pad_y, y1 + pad_y, cfg.min_box_side_px)
+        box = (max(x0, 0.0), max(y0, 0.0), min(x1, width), min(y1, p * sy))
         g = float(np.median(cols)) + 0.5
         yield {"box": box, "box_theta": theta, "box_crossing_deg": crossing,
                "box_burial": float(fp.burial[rows, cols].mean()), "box_ground_range": g,
                "box_rel_bearing": rel, "box_side": fp.side}
+
+
+def _at_least(lo: float, hi: float, side: float) -> tuple[float, float]:
+    """The interval [lo, hi] widened symmetrically to at least ``side``."""
+    grow = max(0.0, side - (hi - lo)) / 2
+    return lo - grow, hi + grow
 
 
 def _tile_objects(world: World, fps: list[Footprint], start: int, window: int, n: int, dr: float,

@@ -148,7 +148,13 @@ def train(
         if t.image.shape != cfg.input_size:
             raise ValueError(f"tile {t.name} has shape {t.image.shape}, training expects {cfg.input_size}")
     net = PipeNet(cfg.width)
-    if init is not None:  # continue from a saved run (its .pt beside the ONNX)
+    if init is not None and init.suffix == ".onnx":  # continue from an export (batch norms restored)
+        from pipeinspect.training.from_onnx import pipenet_from_onnx
+
+        calib = np.stack([normalise_tile(tiles[i].image) for i in rng.permutation(len(tiles))[:64]])[:, None]
+        net = pipenet_from_onnx(init, calib, cfg.width)
+        log(f"initialised from the ONNX export {init}")
+    elif init is not None:  # continue from a saved run (its .pt beside the ONNX)
         net.load_state_dict(torch.load(init, map_location="cpu", weights_only=True))
         log(f"initialised from {init}")
     net = net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
@@ -239,7 +245,7 @@ def export_onnx(net: PipeNet, path: Path, cfg: TrainConfig, extra: dict[str, obj
 def run_training(
     out: Path, tiles: int = 2400, epochs: int = 26, seed: int = 0, eval_tiles: int = 300,
     time_budget_s: float | None = 40 * 60, log: Callable[[str], None] = print,
-    data_dir: Path | None = None, init: Path | None = None, empty_keep: float = 0.5,
+    data_dir: Path | None = None, init: Path | None = None, empty_keep: float = 0.5, hard_repeat: int = 2,
 ) -> dict[str, object]:
     """The one command: data → training → ONNX at ``out`` → held-out evaluation; returns the report.
 
@@ -279,6 +285,12 @@ def run_training(
     keep = np.random.default_rng([seed, 7]).random(len(data)) < empty_keep
     data = [t for t, k in zip(data, keep, strict=True) if len(t.boxes) or k]
     log(f"  {empty:.0%} empty, {gen_min:.1f} min; training on {len(data)} tiles ({empty_keep:.0%} of the empty ones)")
+    # Steep crossings fill few windows and deep burial leaves a faint mark: the rare, hard cases
+    # are shown ``hard_repeat`` times per epoch (each time with its own augmentation).
+    hard = [t for t in data if any(c >= 60.0 for c in t.meta.get("box_crossing_deg", []))
+            or any(b >= 0.5 for b in t.meta.get("box_burial", []))]
+    data = data + hard * (hard_repeat - 1)
+    log(f"  {len(hard)} tiles with a steep crossing or deep burial, shown {hard_repeat}× per epoch")
     cfg = TrainConfig(epochs=epochs, seed=seed)
     budget = None if time_budget_s is None else max(60.0, time_budget_s - (time.monotonic() - t0))
     net = train(data, cfg, log=log, time_budget_s=budget, init=init)
@@ -289,7 +301,7 @@ def run_training(
     log(f"exported {out} ({out.stat().st_size / 1e6:.2f} MB) after {train_min:.1f} min")
     report: dict[str, object] = {"train_minutes": round(train_min, 2), "generate_minutes": round(gen_min, 2),
                                  "tiles": tiles, "trained_tiles": len(data), "empty_fraction": round(empty, 3),
-                                 "seed": seed, "epochs": epochs}
+                                 "seed": seed, "epochs": epochs, "hard_repeat": hard_repeat}
     if eval_tiles > 0:
         held = generate_with_bar(DatasetConfig(tiles=eval_tiles, seed=seed + 1000, split="test"), "held-out tiles")
         res = evaluate(OnnxDetector(out, threads=1, score_threshold=0.05), held)
