@@ -35,13 +35,18 @@ INPUT_NORM = "median-p95"
 
 
 def default_model_path() -> Path:
-    """The model file shipped in the package."""
-    return resources.model_file("pipe_detector.onnx")
+    """The model the mission and the CLI use: the domain-randomised one (see docs/perception.md)."""
+    return randomised_model_path()
 
 
 def randomised_model_path() -> Path:
-    """The domain-randomised model with the orientation output (v2; experimental, see docs/perception.md)."""
+    """The domain-randomised model with the orientation output (v3)."""
     return resources.model_file("pipe_detector_dr.onnx")
+
+
+def narrow_model_path() -> Path:
+    """The first model (v1), trained on the narrow generator (crossings within 45°, the renderer's look)."""
+    return resources.model_file("pipe_detector.onnx")
 
 
 class Detector(Protocol):
@@ -81,6 +86,7 @@ class ModelInfo:
     stride: int
     input_norm: str | None = None  # None: grey / 255
     orientation: bool = False
+    score_threshold: float | None = None  # the model's operating point, where its metadata gives one
 
 
 def read_info(session: ort.InferenceSession, path: Path) -> ModelInfo:
@@ -93,16 +99,24 @@ def read_info(session: ort.InferenceSession, path: Path) -> ModelInfo:
         raise ValueError(f"{path}: unknown input normalisation {norm!r} (expected {INPUT_NORM!r})")
     size = json.loads(meta["input_size"])
     outputs = {o.name for o in session.get_outputs()}
-    return ModelInfo((int(size[0]), int(size[1])), int(meta["stride"]), norm, "orient" in outputs)
+    thr = meta.get("score_threshold")
+    try:
+        threshold = None if thr is None else float(thr)
+    except ValueError:
+        raise ValueError(f"{path}: metadata score_threshold must be a number, got {thr!r}") from None
+    if threshold is not None and not 0.0 < threshold < 1.0:
+        raise ValueError(f"{path}: metadata score_threshold must lie in (0, 1), got {threshold}")
+    return ModelInfo((int(size[0]), int(size[1])), int(meta["stride"]), norm, "orient" in outputs, threshold)
 
 
 class OnnxDetector:
     """The project's detector: ``detect(tile)`` → boxes in the tile's pixels."""
 
     def __init__(
-        self, path: str | Path | None = None, threads: int = 1, score_threshold: float = 0.3,
+        self, path: str | Path | None = None, threads: int = 1, score_threshold: float | None = None,
         nms_threshold: float = 0.3, max_detections: int = 20,
     ) -> None:
+        """``score_threshold`` None: the model's operating point from its metadata, else 0.3."""
         self.path = Path(path) if path is not None else default_model_path()
         self.session = make_session(self.path, threads)
         info = read_info(self.session, self.path)
@@ -110,6 +124,8 @@ class OnnxDetector:
         self.stride = info.stride
         self.input_norm = info.input_norm
         self.outputs = ["heat", "peak", "reg"] + (["orient"] if info.orientation else [])
+        if score_threshold is None:
+            score_threshold = info.score_threshold if info.score_threshold is not None else 0.3
         self.score_threshold = score_threshold
         self.nms_threshold = nms_threshold
         self.max_detections = max_detections

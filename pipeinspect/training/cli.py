@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -36,6 +37,9 @@ def add_parser(subparsers: Any) -> None:
     src.add_argument("--tiles", type=flags.integer(1, 1_000_000), default=None,
                      help="generate this many held-out simulated tiles")
     ev.add_argument("--seed", type=flags.SEED, default=1000, help="seed of the generated held-out tiles")
+    ev.add_argument("--narrow", action="store_true",
+                    help="generated tiles under the older, narrow conditions only: the renderer's own display, "
+                         "one-sided tiles, crossings within 45 degrees")
     ev.add_argument("--model", default=None, help="ONNX model (default: the shipped one)")
     ev.add_argument("--yolox", action="store_true", help="the model is a standard YOLOX export")
     ev.add_argument("--input-size", type=flags.integer(16, 8192), nargs=2, default=None, metavar=("H", "W"),
@@ -56,7 +60,8 @@ def add_parser(subparsers: Any) -> None:
     rn.add_argument("--model", default=None, help="ONNX model (default: the shipped one)")
     rn.add_argument("--window-pings", type=int, default=256, help="pings per detector window (as the mission)")
     rn.add_argument("--stride-pings", type=int, default=20, help="pings between detector windows")
-    rn.add_argument("--score-threshold", type=float, default=0.3, help="detections scoring below are dropped")
+    rn.add_argument("--score-threshold", type=float, default=None,
+                    help="detections scoring below are dropped (default: the model's operating point, else 0.3)")
     rn.add_argument("--pipe-diameter", type=float, default=0.0, help="m; places the detection on the pipe axis")
     p.set_defaults(func=run)
 
@@ -144,7 +149,10 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         from pipeinspect.training.dataset import DatasetConfig, generate_with_bar
 
-        tiles = generate_with_bar(DatasetConfig(tiles=args.tiles or 200, seed=args.seed, split="test"), "held-out tiles")
+        cfg = DatasetConfig(tiles=args.tiles or 200, seed=args.seed, split="test")
+        if args.narrow:
+            cfg = replace(cfg, display_chains=False, two_sided_fraction=0.0, max_crossing_deg=45.0)
+        tiles = generate_with_bar(cfg, "held-out tiles")
     det: Detector
     if args.yolox:
         if not args.model:
@@ -179,7 +187,7 @@ def _eval(args: argparse.Namespace) -> int:
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "eval.json").write_text(json.dumps(doc, indent=2) + "\n")
-        source = args.data or f"{res['tiles']} held-out simulated tiles, seed {args.seed}"
+        source = args.data or f"{res['tiles']} held-out simulated tiles{' (narrow)' if args.narrow else ''}, seed {args.seed}"
         plot_bins(res["bins"] or {}, out_dir / "ap_by_bin.png", f"AP50 per condition — {source}")
     if args.json:
         print(json.dumps(doc))

@@ -43,7 +43,7 @@ class OfflineSettings:
     model: str | None = None
     window_pings: int = 256
     stride_pings: int = 20
-    score_threshold: float = 0.3
+    score_threshold: float | None = None  # None: the model's operating point (its metadata), else 0.3
     pipe_diameter: float = 0.0
     merge_overlap: float = 0.5
 

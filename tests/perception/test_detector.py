@@ -48,8 +48,8 @@ def test_randomised_model_is_small_normalises_and_gives_directions(randomised: O
     assert all(b.angle is not None and 0.0 <= b.angle < math.pi for b in randomised.detect(tile))
 
 
-@pytest.mark.xfail(reason="the default model predates the domain-randomised generator (AP50 ~0.23 on it); "
-                          "the randomised retrain reaches ~0.55-0.65, below these thresholds", strict=False)
+@pytest.mark.xfail(reason="the default (randomised, v3) model reaches AP50 ~0.75-0.78 on held-out randomised tiles, "
+                          "below these thresholds (recall and precision ~0.72-0.79 at its operating point)", strict=False)
 def test_detects_pipes_on_held_out_tiles(detector: OnnxDetector) -> None:
     tiles = generate(DatasetConfig(tiles=24, seed=4242, split="test", track_pings=512))
     res = evaluate(detector, tiles)

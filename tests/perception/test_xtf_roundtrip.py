@@ -62,4 +62,4 @@ def test_simulated_run_to_xtf_to_detections_within_a_metre(tmp_path: Path, capsy
     for r, o in pairs:
         a = frame.ned(float(r["lat"]), float(r["lon"]))
         b = frame.ned(float(o["lat"]), float(o["lon"]))
-        assert np.hypot(a[0] - b[0], a[1] - b[1]) < 1.5  # 1 s of track at ~1.3 m/s, plus the box centre
+        assert np.hypot(a[0] - b[0], a[1] - b[1]) < 2.0  # 1 s of track at ~1.3 m/s, plus the box centre from two windows (up to ~0.7 m)
