@@ -104,8 +104,8 @@ def read_info(session: ort.InferenceSession, path: Path) -> ModelInfo:
         threshold = None if thr is None else float(thr)
     except ValueError:
         raise ValueError(f"{path}: metadata score_threshold must be a number, got {thr!r}") from None
-    if threshold is not None and not 0.0 < threshold < 1.0:
-        raise ValueError(f"{path}: metadata score_threshold must lie in (0, 1), got {threshold}")
+    if threshold is not None and not 0.0 < threshold <= 1.0:
+        raise ValueError(f"{path}: metadata score_threshold must lie in (0, 1], got {threshold}")
     return ModelInfo((int(size[0]), int(size[1])), int(meta["stride"]), norm, "orient" in outputs, threshold)
 
 

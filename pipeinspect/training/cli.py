@@ -29,6 +29,8 @@ def add_parser(subparsers: Any) -> None:
                     help="held-out tiles evaluated after training")
     tr.add_argument("--data-dir", default=None, help="keep the generated tiles here (reused when the config matches)")
     tr.add_argument("--init", default=None, help="continue from a saved run's weights (the .pt beside its ONNX, or an ONNX export itself)")
+    tr.add_argument("--score-threshold", type=flags.real(0.0, 1.0, lo_open=True), default=None,
+                    help="the model's operating score threshold, written into its metadata (default: none, i.e. 0.3)")
     tr.add_argument("--budget-min", type=flags.real(0.0, 7 * 24 * 60.0, lo_open=True), default=40.0,
                     help="wall-clock budget (generation + training): the schedule is compressed to fit")
     ev = sub.add_parser("eval", help="AP50, recall, precision, centre error, latency")
@@ -81,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         report = run_training(out, tiles=args.tiles, epochs=args.epochs, seed=args.seed,
                               eval_tiles=args.eval_tiles, time_budget_s=args.budget_min * 60,
                               data_dir=Path(args.data_dir) if args.data_dir else None,
-                              init=Path(args.init) if args.init else None)
+                              init=Path(args.init) if args.init else None, score_threshold=args.score_threshold)
         print(json.dumps(report))
         return 0
     if args.detector_command == "run":

@@ -246,6 +246,7 @@ def run_training(
     out: Path, tiles: int = 2400, epochs: int = 26, seed: int = 0, eval_tiles: int = 300,
     time_budget_s: float | None = 40 * 60, log: Callable[[str], None] = print,
     data_dir: Path | None = None, init: Path | None = None, empty_keep: float = 0.5, hard_repeat: int = 2,
+    score_threshold: float | None = None,
 ) -> dict[str, object]:
     """The one command: data → training → ONNX at ``out`` → held-out evaluation; returns the report.
 
@@ -297,7 +298,10 @@ def run_training(
     train_min = (time.monotonic() - t0) / 60
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.save(net.state_dict(), out.with_suffix(".pt"))
-    export_onnx(net, out, cfg, extra={"dataset": asdict(data_cfg), "train_minutes": round(train_min, 2)})
+    extra: dict[str, object] = {"dataset": asdict(data_cfg), "train_minutes": round(train_min, 2)}
+    if score_threshold is not None:  # the operating point OnnxDetector uses unless told otherwise
+        extra["score_threshold"] = score_threshold
+    export_onnx(net, out, cfg, extra=extra)
     log(f"exported {out} ({out.stat().st_size / 1e6:.2f} MB) after {train_min:.1f} min")
     report: dict[str, object] = {"train_minutes": round(train_min, 2), "generate_minutes": round(gen_min, 2),
                                  "tiles": tiles, "trained_tiles": len(data), "empty_fraction": round(empty, 3),

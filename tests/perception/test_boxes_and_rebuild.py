@@ -62,3 +62,21 @@ def test_weights_rebuilt_from_an_export_compute_the_same_function(tmp_path: Path
     with torch.no_grad():
         train_mode = torch.sigmoid(rebuilt.train()(torch.from_numpy(x))[:, :1]).numpy()
     assert np.abs(train_mode - heat).max() < 1e-3
+
+
+def test_the_model_files_operating_threshold_is_used_unless_given(tmp_path: Path) -> None:
+    import onnx
+
+    from pipeinspect.perception.detector import OnnxDetector, narrow_model_path, randomised_model_path
+
+    assert OnnxDetector(randomised_model_path()).score_threshold == pytest.approx(0.6)
+    assert OnnxDetector(randomised_model_path(), score_threshold=0.2).score_threshold == pytest.approx(0.2)
+    assert OnnxDetector(narrow_model_path()).score_threshold == pytest.approx(0.3)  # no metadata: 0.3
+    model = onnx.load(str(randomised_model_path()))
+    for entry in model.metadata_props:
+        if entry.key == "score_threshold":
+            entry.value = "high"
+    bad = tmp_path / "bad.onnx"
+    onnx.save(model, str(bad))
+    with pytest.raises(ValueError, match="score_threshold must be a number"):
+        OnnxDetector(bad)
