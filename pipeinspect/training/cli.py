@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -27,7 +28,9 @@ def add_parser(subparsers: Any) -> None:
     tr.add_argument("--eval-tiles", type=flags.integer(0, 1_000_000), default=300,
                     help="held-out tiles evaluated after training")
     tr.add_argument("--data-dir", default=None, help="keep the generated tiles here (reused when the config matches)")
-    tr.add_argument("--init", default=None, help="continue from a saved run's weights (the .pt beside its ONNX)")
+    tr.add_argument("--init", default=None, help="continue from a saved run's weights (the .pt beside its ONNX, or an ONNX export itself)")
+    tr.add_argument("--score-threshold", type=flags.real(0.0, 1.0, lo_open=True), default=None,
+                    help="the model's operating score threshold, written into its metadata (default: none, i.e. 0.3)")
     tr.add_argument("--budget-min", type=flags.real(0.0, 7 * 24 * 60.0, lo_open=True), default=40.0,
                     help="wall-clock budget (generation + training): the schedule is compressed to fit")
     ev = sub.add_parser("eval", help="AP50, recall, precision, centre error, latency")
@@ -36,6 +39,9 @@ def add_parser(subparsers: Any) -> None:
     src.add_argument("--tiles", type=flags.integer(1, 1_000_000), default=None,
                      help="generate this many held-out simulated tiles")
     ev.add_argument("--seed", type=flags.SEED, default=1000, help="seed of the generated held-out tiles")
+    ev.add_argument("--narrow", action="store_true",
+                    help="generated tiles under the older, narrow conditions only: the renderer's own display, "
+                         "one-sided tiles, crossings within 45 degrees")
     ev.add_argument("--model", default=None, help="ONNX model (default: the shipped one)")
     ev.add_argument("--yolox", action="store_true", help="the model is a standard YOLOX export")
     ev.add_argument("--input-size", type=flags.integer(16, 8192), nargs=2, default=None, metavar=("H", "W"),
@@ -56,7 +62,8 @@ def add_parser(subparsers: Any) -> None:
     rn.add_argument("--model", default=None, help="ONNX model (default: the shipped one)")
     rn.add_argument("--window-pings", type=int, default=256, help="pings per detector window (as the mission)")
     rn.add_argument("--stride-pings", type=int, default=20, help="pings between detector windows")
-    rn.add_argument("--score-threshold", type=float, default=0.3, help="detections scoring below are dropped")
+    rn.add_argument("--score-threshold", type=float, default=None,
+                    help="detections scoring below are dropped (default: the model's operating point, else 0.3)")
     rn.add_argument("--pipe-diameter", type=float, default=0.0, help="m; places the detection on the pipe axis")
     p.set_defaults(func=run)
 
@@ -76,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         report = run_training(out, tiles=args.tiles, epochs=args.epochs, seed=args.seed,
                               eval_tiles=args.eval_tiles, time_budget_s=args.budget_min * 60,
                               data_dir=Path(args.data_dir) if args.data_dir else None,
-                              init=Path(args.init) if args.init else None)
+                              init=Path(args.init) if args.init else None, score_threshold=args.score_threshold)
         print(json.dumps(report))
         return 0
     if args.detector_command == "run":
@@ -144,7 +151,10 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         from pipeinspect.training.dataset import DatasetConfig, generate_with_bar
 
-        tiles = generate_with_bar(DatasetConfig(tiles=args.tiles or 200, seed=args.seed, split="test"), "held-out tiles")
+        cfg = DatasetConfig(tiles=args.tiles or 200, seed=args.seed, split="test")
+        if args.narrow:
+            cfg = replace(cfg, display_chains=False, two_sided_fraction=0.0, max_crossing_deg=45.0)
+        tiles = generate_with_bar(cfg, "held-out tiles")
     det: Detector
     if args.yolox:
         if not args.model:
@@ -179,7 +189,7 @@ def _eval(args: argparse.Namespace) -> int:
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "eval.json").write_text(json.dumps(doc, indent=2) + "\n")
-        source = args.data or f"{res['tiles']} held-out simulated tiles, seed {args.seed}"
+        source = args.data or f"{res['tiles']} held-out simulated tiles{' (narrow)' if args.narrow else ''}, seed {args.seed}"
         plot_bins(res["bins"] or {}, out_dir / "ap_by_bin.png", f"AP50 per condition — {source}")
     if args.json:
         print(json.dumps(doc))
