@@ -125,7 +125,7 @@ def local_search_seconds(scenario: Scenario) -> tuple[float, float]:
 
 def popup_seconds(scenario: Scenario, depth: float) -> float:
     """A GPS pop-up from tracking altitude: up to the surface, ``popup_duration`` there (the dive
-    back is part of the maneuver that follows)."""
+    back to tracking altitude ends the maneuver too, see :func:`inspection_seconds`)."""
     p, v = scenario.mission, scenario.vehicle
     return max(depth - p.tracking_altitude, 0.0) / v.max_vertical_speed + p.popup_duration
 
@@ -133,15 +133,16 @@ def popup_seconds(scenario: Scenario, depth: float) -> float:
 def inspection_seconds(scenario: Scenario, length: float, depth: float, travelled: float) -> float:
     """The inspection of a pipe ``length`` m long: [the pop-up before it, when ``popup_at`` has
     it and ``travelled`` m since the launch reach ``popup_min_distance``: the Goto out to its
-    point, surfacing, the fix, the dive along the lead-in], the lead-in, then the route at the
-    inspection speed (``InspectSegments``)."""
+    point, surfacing, the fix, the dive back], the lead-in, then the route at the
+    inspection speed (``InspectSegments``). The PopUp ends back at depth at its point, APPROACH m
+    before the route."""
     from pipeinspect.mission.behaviours.actions import InspectSegments, NavigationFix
 
     p, v = scenario.mission, scenario.vehicle
     t = (InspectSegments.LEAD_IN + length) / p.inspection_speed
     if "before_inspection" in p.popup_at and travelled >= p.popup_min_distance:
-        dive = 1.5 * max(depth - p.inspection_altitude, 0.0) / v.max_vertical_speed * p.inspection_speed
-        t += (NavigationFix.APPROACH + dive) / v.cruise_speed + popup_seconds(scenario, depth) + dive / p.inspection_speed
+        dive = max(depth - p.tracking_altitude, 0.0) / v.max_vertical_speed
+        t += NavigationFix.APPROACH / v.cruise_speed + popup_seconds(scenario, depth) + dive
     return t
 
 

@@ -466,8 +466,8 @@ class NavigationFix:
     return at the first end, the inspection), so the tree and its model stay as they are.
 
     ``point`` is ``first_end`` (where the vehicle is) or ``before_inspection`` (on the
-    inspection route's approach, far enough out to dive back to camera altitude before the
-    pipe). Wanted when the scenario's ``popup_at`` names the point and at least
+    inspection route's approach, APPROACH m before its first point: the PopUp ends back at
+    depth there, so the pass starts after a turn and a short level run). Wanted when the scenario's ``popup_at`` names the point and at least
     ``popup_min_distance`` m were travelled since the last fix, once per point. While the
     PopUp runs, the jump of the navigation estimate at the surface (its motion that its
     velocity does not explain) is the error the fix reveals; the tracker spreads it back
@@ -502,7 +502,7 @@ class NavigationFix:
         if self.point == "before_inspection" and len(route) >= 2:
             (an, ae), (bn, be) = route[0], route[1]
             seg = math.hypot(bn - an, be - ae) or 1.0
-            back = self.APPROACH + dive_distance(self.ctx, state)
+            back = self.APPROACH  # the PopUp dives back to the route's depth itself, at its point
             target = (an - back * (bn - an) / seg, ae - back * (be - ae) / seg)
             lat, lon = self.ctx.latlon_rad(*target)
             timeout += math.dist(target, (state.north, state.east)) / speed
