@@ -5,8 +5,7 @@ load every dependency of the package."""
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from pipeinspect.lazy import lazy_attributes
 
 _WHERE = {
     "Bathymetry": "pipeinspect.world.bathymetry",
@@ -18,8 +17,4 @@ _WHERE = {
 
 __all__ = ["Bathymetry", "PipeQuery", "PipelineModel", "RestrictedZones", "World"]
 
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(_WHERE[name]), name)
+__getattr__ = lazy_attributes(__name__, _WHERE)
