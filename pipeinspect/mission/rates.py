@@ -125,7 +125,7 @@ def local_search_seconds(scenario: Scenario) -> tuple[float, float]:
 
 def popup_seconds(scenario: Scenario, depth: float) -> float:
     """A GPS pop-up from tracking altitude: up to the surface, ``popup_duration`` there (the dive
-    back to tracking altitude ends the maneuver too, see :func:`inspection_seconds`)."""
+    back ends the maneuver too, see :func:`inspection_seconds`)."""
     p, v = scenario.mission, scenario.vehicle
     return max(depth - p.tracking_altitude, 0.0) / v.max_vertical_speed + p.popup_duration
 
@@ -141,7 +141,7 @@ def inspection_seconds(scenario: Scenario, length: float, depth: float, travelle
     p, v = scenario.mission, scenario.vehicle
     t = (InspectSegments.LEAD_IN + length) / p.inspection_speed
     if "before_inspection" in p.popup_at and travelled >= p.popup_min_distance:
-        dive = max(depth - p.tracking_altitude, 0.0) / v.max_vertical_speed
+        dive = max(depth - p.inspection_altitude, 0.0) / v.max_vertical_speed  # back down at camera altitude
         t += NavigationFix.APPROACH / v.cruise_speed + popup_seconds(scenario, depth) + dive
     return t
 

@@ -506,7 +506,7 @@ class NavigationFix:
             target = (an - back * (bn - an) / seg, ae - back * (be - ae) / seg)
             lat, lon = self.ctx.latlon_rad(*target)
             timeout += math.dist(target, (state.north, state.east)) / speed
-            z, units = _survey_z(p.survey_depth, p.tracking_altitude)
+            z, units = p.inspection_altitude, ZUnits.ALTITUDE  # back down at camera altitude for the pass
             return PopUp(lat, lon, z, units, speed, duration=p.popup_duration, timeout=timeout, flags=0)
         lat, lon = self.ctx.latlon_rad(state.north, state.east)
         return PopUp(lat, lon, 0.0, ZUnits.DEPTH, speed, duration=p.popup_duration, timeout=timeout,
