@@ -274,18 +274,38 @@ class PipeTracker:
             self.leg_since = min(self.positions[i].t for i in idx)
             return
         old = self.frontier
+        old_dir = self.direction
+        if old_dir is not None and self._on_own_line(pts, axis):
+            # The pipe just lost, seen again on its own line — most often behind the frontier,
+            # where the vehicle turned back to it: the same stretch, travelled the same way.
+            # ("Away from where it was lost" would turn the track round and declare an end.)
+            if axis is not None and axis[0] * old_dir[0] + axis[1] * old_dir[1] < 0.0:
+                axis = (-axis[0], -axis[1])
+            self.direction = axis or old_dir
+            ahead = [(a, i) for i, (n, e) in enumerate(pts) if (a := self._along(float(n), float(e))) > 0.0]
+            if ahead:  # past a buried stretch: resume from the first of it beyond the frontier
+                k = min(ahead)[1]
+                self.frontier = (float(pts[k, 0]), float(pts[k, 1]))
+            return
         away = pts.mean(axis=0) - np.array(old)
         if axis is None:
             norm = float(np.hypot(*away))
             axis = (float(away[0] / norm), float(away[1] / norm)) if norm > 1e-6 else self.direction
         if axis is not None and float(away @ np.array(axis)) < 0.0:
             axis = (-axis[0], -axis[1])
-        old_dir = self.direction
         self.direction = axis
         k = int(np.argmin(np.hypot(pts[:, 0] - old[0], pts[:, 1] - old[1])))
         self.frontier = (float(pts[k, 0]), float(pts[k, 1]))
         if axis is not None and old_dir is not None and axis[0] * old_dir[0] + axis[1] * old_dir[1] < math.cos(math.radians(30.0)):
             self.leg_since = min(self.positions[i].t for i in idx)  # a bend: fit the new leg alone
+
+    def _on_own_line(self, pts: NDArray, axis: tuple[float, float] | None) -> bool:
+        """Whether a re-sighting lies on the lost pipe's line (within CROSS_TRACKING of it, in
+        its direction where one was measured), not on a continuation that turned."""
+        assert self.direction is not None
+        if axis is not None and abs(axis[0] * self.direction[0] + axis[1] * self.direction[1]) < math.cos(PARALLEL_ANGLE):
+            return False
+        return all(abs(self._cross(float(n), float(e))) <= CROSS_TRACKING for n, e in pts)
 
     def _confirm(self, det: Detection, searching: bool, bearing: float | None = None) -> list[int]:
         """A first sighting, or a re-sighting after the pipe was lost, needs CONFIRM_COUNT

@@ -59,3 +59,39 @@ def test_a_search_accepts_a_continuation_at_90_degrees_and_turns() -> None:
     assert tr.frontier is not None and math.dist(tr.frontier, (30.0, 78.0)) < 1.0
     # The part already tracked never counts as the continuation.
     assert not tr.add(Det(now + 3, 0.5, 40.0, math.pi / 2), now + 3, searching=True)
+
+
+def test_a_resighting_behind_the_frontier_on_the_same_line_keeps_the_travel_sense() -> None:
+    """On the pass back the pipe is picked up ahead, lost while the vehicle turns to it, and seen
+    again on its own line *behind* the new frontier (m_bend80, seed 3): the track goes on from
+    the frontier the same way — before, "away from where it was lost" turned it round, the
+    stretch was tracked twice, an end declared at the bend and the last leg never flown."""
+    tr = PipeTracker(Mission())
+    for k in range(36):  # a pipe along east = 0, tracked north from 300 to 440
+        tr.add(Det(float(k), 300.0 + 4.0 * k, 0.0, 0.0), float(k))
+        if tr.frontier is not None and tr.side == 0.0:
+            tr.start_tracking(300.0, 20.0, 0.0)
+    tr.reverse(100.0)  # the first end: back south on a new pass
+    assert tr.direction is not None and tr.direction[0] < -0.9
+    tr.add(Det(200.0, 340.0, 0.2, math.pi), 200.0, searching=True)  # picked up again further south
+    assert tr.add(Det(201.0, 352.0, -0.2, 0.01), 201.0, searching=True)
+    frontier = tr.frontier
+    assert frontier is not None and tr.direction[0] < -0.9
+    now = 260.0  # lost again; the search sees the pipe 25-35 m behind that frontier
+    tr.add(Det(now, frontier[0] + 35.0, 0.3, 0.02), now, searching=True)
+    assert tr.add(Det(now + 1, frontier[0] + 25.0, -0.2, math.pi - 0.01), now + 1, searching=True)
+    assert tr.direction is not None and tr.direction[0] < -0.9  # still south
+    assert tr.frontier == frontier  # nothing new beyond it: resume from where it was lost
+
+
+def test_a_resighting_past_a_gap_on_the_same_line_resumes_at_its_first_detection() -> None:
+    tr = PipeTracker(Mission())
+    for k in range(20):  # tracked north along east = 0 up to north = 76
+        tr.add(Det(float(k), 4.0 * k, 0.0, 0.0), float(k))
+        if tr.frontier is not None and tr.side == 0.0:
+            tr.start_tracking(0.0, 20.0, 0.0)
+    now = 200.0  # a buried stretch; the pipe reappears 40-60 m further on
+    tr.add(Det(now, 136.0, 0.5, 0.01), now, searching=True)
+    assert tr.add(Det(now + 1, 116.0, -0.3, -0.02), now + 1, searching=True)
+    assert tr.direction is not None and tr.direction[0] > 0.9
+    assert tr.frontier is not None and math.dist(tr.frontier, (116.0, -0.3)) < 1e-6
