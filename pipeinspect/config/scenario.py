@@ -275,6 +275,9 @@ class Mission(Strict):
     local_search_hstep: Distance = 30.0
     local_search_reach: Distance = 110.0  # m: the local search finds a continuation this far away (buried stretches)
     local_search_sweep: float = Field(default=105.0, gt=0.0, le=180.0, strict=True)  # degrees either side of the lost direction
+    # m flown along the lost line past the last ring (0: none): a pipe buried, or covered too deep
+    # for the detector, for longer than the reach re-emerges straight ahead
+    local_search_probe: float = Field(default=110.0, ge=0.0, le=L.MAX_EXTENT_M, strict=True)
     inspection_altitude: float = Field(default=4.0, gt=0.0, le=1000.0, strict=True)  # camera ±2.8 m at 70°
     inspection_speed: Speed = 1.0
     inspection_spacing: Distance = 10.0  # min distance between inspection waypoints

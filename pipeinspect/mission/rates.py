@@ -118,7 +118,8 @@ def local_search_seconds(scenario: Scenario) -> tuple[float, float]:
 
     p, v = scenario.mission, scenario.vehicle
     swath = swath_at(scenario.sensors.sidescan.range, p.tracking_altitude)
-    pts = ring_points((0.0, 0.0), (1.0, 0.0), 1.0, swath, p.local_search_reach, p.local_search_sweep)
+    pts = ring_points((0.0, 0.0), (1.0, 0.0), 1.0, swath, p.local_search_reach, p.local_search_sweep,
+                      p.local_search_probe, p.standoff)
     length = math.dist((0.0, 0.0), pts[0]) + sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
     return length / v.cruise_speed, math.dist((0.0, 0.0), pts[-1]) / v.cruise_speed
 

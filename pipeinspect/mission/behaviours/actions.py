@@ -348,7 +348,9 @@ class LocalSearch(ManeuverLeaf):
         d = tracker.direction or (math.cos(state.psi), math.sin(state.psi))
         swath = search_swath(self.ctx)
         tracker.reach = search_radii(swath, p.local_search_reach)[-1] + swath
-        pts = ring_points(tracker.frontier, d, tracker.side or 1.0, swath, p.local_search_reach, p.local_search_sweep)
+        pts = ring_points(tracker.frontier, d, tracker.side or 1.0, swath, p.local_search_reach, p.local_search_sweep,
+                          p.local_search_probe, p.standoff)
+        tracker.reach = max(tracker.reach, math.dist(tracker.frontier, pts[-1]) + swath)
         here = (state.north, state.east)
         length = math.dist(here, pts[0]) + sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
         z, units = _survey_z(p.survey_depth, p.tracking_altitude)
@@ -356,9 +358,13 @@ class LocalSearch(ManeuverLeaf):
 
 
 def ring_points(centre: tuple[float, float], direction: tuple[float, float], side: float, swath: float,
-                reach: float, sweep_deg: float) -> list[tuple[float, float]]:
+                reach: float, sweep_deg: float, probe: float = 0.0, standoff: float = 0.0) -> list[tuple[float, float]]:
     """The local search's arcs about ``centre`` (the last fresh detection), ``sweep_deg`` either
-    side of ``direction``, the first on ``side`` (+1 right, -1 left), alternating."""
+    side of ``direction``, the first on ``side`` (+1 right, -1 left), alternating; then, when
+    ``probe`` > 0, a leg along the lost line from the last ring ``probe`` m on, ``standoff``
+    beside it. An arc sees a straight continuation only where it crosses it, so a pipe buried
+    (or too deeply covered for the detector) at both crossings would be missed: flown along,
+    the side-scan sees it wherever it re-emerges on the leg."""
     fn, fe = centre
     d = direction
     right = (-d[1], d[0])
@@ -371,6 +377,11 @@ def ring_points(centre: tuple[float, float], direction: tuple[float, float], sid
             a = sign * (sweep - 2 * sweep * j / n_pts)
             pts.append((fn + r * (math.cos(a) * d[0] + math.sin(a) * right[0]),
                         fe + r * (math.cos(a) * d[1] + math.sin(a) * right[1])))
+    if probe > 0.0:
+        last = search_radii(swath, reach)[-1]
+        s = math.copysign(1.0, (pts[-1][0] - fn) * right[0] + (pts[-1][1] - fe) * right[1])  # the side it ended on
+        for along in (last, last + probe):
+            pts.append((fn + along * d[0] + s * standoff * right[0], fe + along * d[1] + s * standoff * right[1]))
     return pts
 
 
@@ -608,6 +619,7 @@ class InspectSegments(ManeuverLeaf):
     SONAR_GATE = 15.0  # m: sonar detections farther from the route are not this pipe
     SONAR_AGREE = 6.0  # m: … nor those this far from where the filtered offset puts it
     LEAD_IN = 25.0  # m of straight approach before the route's first point
+    TURN_ROOM = 30.0  # m more of it when the vehicle must turn about to start the route
     ON_ROUTE = 12.0  # m: farther from the route, the vehicle is still joining it
     CAMERA_FRESH = 4.0  # s: the camera saw the pipe this recently: the side-scan is not needed
 
@@ -663,6 +675,10 @@ class InspectSegments(ManeuverLeaf):
             (an, ae), (bn, be) = waypoints[0], waypoints[1]
             seg = math.hypot(bn - an, be - ae) or 1.0
             lead_in = self.LEAD_IN + (dive_distance(self.ctx, state) if state.depth < 2.0 else 0.0)  # after a pop-up
+            if ((state.north - an) * (bn - an) + (state.east - ae) * (be - ae)) / seg > -lead_in:
+                # Coming from beside or beyond the first end, the vehicle turns about at the lead
+                # point: room to settle on the line after the turn, or the pipe's first metres pass unseen.
+                lead_in += self.TURN_ROOM
             lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
             self._route = [lead, *waypoints]
             self._lead_in, self._progress = lead_in, 0.0
