@@ -121,6 +121,27 @@ def test_a_sharp_bend_is_tracked_past_the_bend(tmp_path: Path, turn: float) -> N
     assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
 
 
+@pytest.mark.parametrize("probe", [110.0, 0.0])
+def test_a_buried_stretch_longer_than_the_rings_is_crossed_by_the_probe(tmp_path: Path, probe: float) -> None:
+    """A straight 500 m pipe buried for 150 m halfway (longer than the rings' reach, as a long
+    burial, or partial burial the detector cannot see, makes it): the leg along the lost line
+    finds where it re-emerges. Without it (``local_search_probe: 0``, the code before) the
+    buried stretch is taken for the first end and the far part is never seen (imaged 0.51, seed 1; 1.00 with it)."""
+    sc = scenario(pipelines=[{"points": [[100.0, 0.0], [600.0, 0.0]], "diameter": 0.5,
+                              "buried": [{"start": 180.0, "end": 330.0, "burial": 1.0}]}],
+                  survey_area={"north": 0.0, "east": -150.0, "bearing": 0.0, "length": 300.0, "width": 300.0},
+                  mission={"survey_hstep": 80.0, "max_mission_time": 9000.0, "local_search_probe": probe},
+                  vehicle={"start": [0.0, -150.0], "start_heading": 0.0,
+                           "navigation": {"drift_fraction": 0.001, "random_walk": 0.01, "gps_sigma": 1.0}})
+    m = run(sc, tmp_path, seed=1)
+    assert m["ended_surfaced_station_keeping"]
+    if probe:
+        assert m["outcome"] == "completed"
+        assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
+    else:  # the shortfall the probe removes: this test fails if the probe does nothing
+        assert m["imaged_fraction"] < 0.8, m["imaged_fraction"]
+
+
 def test_drift_with_popups_keeps_the_inspection_over_the_pipe(tmp_path: Path) -> None:
     """A 0.5 % INS on a 670 m pipe: a GPS pop-up before the inspection, the stored positions
     corrected back along the track, the pass corrected by the camera.
