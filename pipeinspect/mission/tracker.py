@@ -61,6 +61,7 @@ MIN_TRACK_POSITIONS = 10  # fresh positions a track needs to be a pipe when the 
 SUPERSEDED = 6.0  # m: a tracking position this near an inspection position was measured again, better
 ISOLATED = 10.0  # m: a stored position with fewer than two others this near is not on a pipe track
 ROUTE_TOLERANCE = 1.5  # m an inspection leg may pass beside the positions it skips
+BEND_ANGLE = math.radians(20.0)  # legs turning more than this either side of a gap in the positions meet at a bend
 ON_LINE = 5.0  # m: a stored position this far from the line of its neighbours is an outlier
 NEIGHBOURHOOD = 15.0  # m of arc either side that define that line
 END_OVERSHOOT = 8.0  # m the inspection runs past each end of the stored positions
@@ -679,7 +680,7 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
         nxt = int(idx[int(np.argmin(d))])
         order.append(nxt)
         left.discard(nxt)
-    chain = med[order]
+    chain = med[_untangle(med, order)]
     # Stray clusters (a false alarm inside the tracking gate): off the line of the two chain
     # neighbours before them and off the line of the two after. A cluster on either line is
     # kept: an end cluster lies on its neighbours' extension, the vertex of a sharp bend on
@@ -688,7 +689,7 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     for j in range(len(chain)):
         sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
         keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
-    chain = chain[np.array(keep)]
+    chain = _bend_vertices(chain[np.array(keep)], spacing)
     # Thinned to ``spacing``, but never so that a leg of the route passes farther than
     # ROUTE_TOLERANCE from a cluster it skips (the corner of a sharp bend).
     kept = [0]
@@ -701,6 +702,82 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     if kept[-1] != len(chain) - 1:
         kept.append(len(chain) - 1)
     return [(float(chain[i, 0]), float(chain[i, 1])) for i in kept]
+
+
+def _untangle(pts: NDArray, order: list[int], window: int = 8) -> list[int]:
+    """The greedy chain with its local tangles undone: a sub-path of up to ``window`` clusters is
+    reversed wherever that shortens the route (2-opt on an open path). Across a gap in the
+    stored positions — the first metres of a bend's second leg, seen only by the search — the
+    nearest cluster can be one a few metres down the other leg: the route then cuts the corner
+    and doubles back along the leg, and the camera misses both."""
+    order = list(order)
+    n = len(order)
+
+    def d(a: int, b: int) -> float:
+        return math.dist(pts[order[a]], pts[order[b]])
+
+    improved, rounds = True, 0
+    while improved and rounds < 10:
+        improved, rounds = False, rounds + 1
+        for i in range(n - 2):
+            for k in range(i + 2, min(i + 1 + window, n)):
+                before = d(i, i + 1) + (d(k, k + 1) if k + 1 < n else 0.0)
+                after = d(i, k) + (d(i + 1, k + 1) if k + 1 < n else 0.0)
+                if after < before - 1e-6:
+                    order[i + 1: k + 1] = order[i + 1: k + 1][::-1]
+                    improved = True
+    return order
+
+
+def _bend_vertices(chain: NDArray, spacing: float, legs: int = 4) -> NDArray:
+    """``chain`` with the vertex of a bend put back where the stored positions leave a gap at it.
+
+    A search often picks the second leg up some way past the bend, so the positions jump from
+    the first leg's end to a point down the second: the straight route between them cuts the
+    corner by metres (the camera sees ±2.8 m). Where the lines of the ``legs`` clusters before
+    and after such a gap turn by more than BEND_ANGLE, their intersection — if it lies ahead of
+    the one and behind the other, within the gap's length — is the vertex."""
+    if len(chain) < 2 * legs:
+        return chain
+    out = [chain[0]]
+    for j in range(len(chain) - 1):
+        a, b = chain[j], chain[j + 1]
+        gap = math.dist(a, b)
+        if gap > 1.5 * spacing and j + 1 >= legs and j + 1 + legs <= len(chain):
+            x = _leg_intersection(chain[j + 1 - legs: j + 1], chain[j + 1: j + 1 + legs], gap)
+            if x is not None:
+                out.append(x)
+        out.append(b)
+    return np.asarray(out)
+
+
+def _leg_intersection(before: NDArray, after: NDArray, gap: float) -> NDArray | None:
+    """Where the line through ``before`` (ending at its last point) meets the line through
+    ``after`` (starting at its first), when they turn by more than BEND_ANGLE and meet within
+    ``gap`` of both ends; else None."""
+    u, v = _leg_direction(before), _leg_direction(after)
+    if u is None or v is None:
+        return None
+    cross = float(u[0] * v[1] - u[1] * v[0])
+    if abs(cross) < math.sin(BEND_ANGLE):
+        return None
+    a, b = before[-1], after[0]
+    w = b - a
+    t = float(w[0] * v[1] - w[1] * v[0]) / cross  # a + t u = b + s v
+    s = float(w[0] * u[1] - w[1] * u[0]) / cross
+    if not (0.0 <= t <= gap and -gap <= s <= 0.0):
+        return None
+    return a + t * u
+
+
+def _leg_direction(pts: NDArray) -> NDArray | None:
+    """Unit direction of the line fitted through ``pts``, pointing from the first to the last."""
+    span = pts[-1] - pts[0]
+    if float(np.hypot(*span)) < 1e-6:
+        return None
+    _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+    d = vt[0]
+    return d if float(d @ span) >= 0.0 else -d
 
 
 def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from pipeinspect.config.scenario import Mission
-from pipeinspect.mission.tracker import PipeTracker, StoredPosition, _chain
+from pipeinspect.mission.tracker import PipeTracker, StoredPosition, _chain, _untangle
 
 
 def _stored(t: float, n: float, e: float, pass_index: int = 0) -> StoredPosition:
@@ -66,3 +66,34 @@ def test_the_vertex_of_a_sharp_bend_stays_on_the_route() -> None:
     t = np.clip(np.einsum("ij,ij->i", corner - seg_a, d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
     nearest = np.min(np.hypot(*(seg_a + t[:, None] * d - corner).T))
     assert nearest < 1.5  # the camera's footprint is ±2.8 m at 4 m altitude
+
+
+def _route_to(route: np.ndarray, point: np.ndarray) -> float:
+    seg_a, seg_b = route[:-1], route[1:]
+    d = seg_b - seg_a
+    t = np.clip(np.einsum("ij,ij->i", point - seg_a, d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+    return float(np.min(np.hypot(*(seg_a + t[:, None] * d - point).T)))
+
+
+def test_a_bend_whose_second_leg_was_picked_up_late_keeps_its_vertex() -> None:
+    """The search picks the second leg up 20-40 m past the bend: the route from the first leg's
+    last cluster straight to the second leg's first cut the corner by ~5 m (8.3 m at worst over
+    these 20 draws) — the vertex is put back where the two legs' lines meet."""
+    rng = np.random.default_rng(3)
+    corner = np.array([400.0, 0.0])
+    u = np.array([math.cos(math.radians(80.0)), math.sin(math.radians(80.0))])
+    for _ in range(20):
+        pts = [(n + rng.normal(0, 0.5), rng.normal(0, 0.7)) for n in np.arange(150.0, 398.0, 1.3)]
+        pts += [tuple(corner + s * u + rng.normal(0, 0.6, 2)) for s in np.arange(rng.uniform(20, 40), 250.0, 1.3)]
+        route = np.array(_chain([pts[i] for i in rng.permutation(len(pts))], 10.0))
+        assert _route_to(route, corner) < 2.8  # inside the camera footprint (±2.8 m at 4 m altitude)
+
+
+def test_the_chain_does_not_double_back_across_a_gap() -> None:
+    """m_bend80r, seed 1: across the gap at a bend the greedy chain took a cluster 4 m down the
+    first leg before the one at its end, then turned back — the corner was cut by 5.4 m and the
+    turn about at 4 m altitude left 36 m of pipe unseen (imaged 0.947). Those clusters, in the
+    greedy order: the tangle is undone."""
+    clusters = np.array([(409.7, 53.2), (406.2, 35.1), (394.6, 0.9), (398.5, -0.5), (383.2, 0.2), (368.7, 0.2)])
+    assert _untangle(clusters, [0, 1, 2, 3, 4, 5]) == [0, 1, 3, 2, 4, 5]
+    assert _untangle(clusters, [0, 1, 3, 2, 4, 5]) == [0, 1, 3, 2, 4, 5]  # nothing to undo
