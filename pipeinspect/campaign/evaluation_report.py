@@ -209,6 +209,7 @@ def plot(s: dict[str, Any], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     names = [c["scenario"] for c in s["scenarios"]]
     y = list(range(len(names)))
@@ -223,9 +224,15 @@ def plot(s: dict[str, Any], path: Path) -> None:
                        for r in c["runs_detail"] if r[key] is not None]
             ax.scatter(vals, [i] * len(vals), c=colours, s=28, zorder=3)
         ax.axvline(goal, color="k", ls="--", lw=1, label=f"goal {goal}")
-        ax.set_xlim(left=0.0)
+        values = [r[key] for c in s["scenarios"] for r in c["runs_detail"] if r[key] is not None]
         if key == "track_rms_m":  # metres to a hundred metres (drift): linear to 2 m, logarithmic beyond
             ax.set_xscale("symlog", linthresh=2.0)
+            right = max([goal * 1.3, *values]) * 1.1
+            ax.set_xlim(0.0, right)
+            ax.set_xticks([t for t in (0.0, 0.5, 1.0, 1.5, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0) if t <= right])
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        else:  # most runs sit at 0.98-1.0: start the axis just below the worst one, not at 0
+            ax.set_xlim(min([goal - 0.05, *values]) - 0.02, 1.005)
         ax.set_xlabel(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="lower left")
