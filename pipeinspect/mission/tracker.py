@@ -86,6 +86,7 @@ KNOWN_BEARING = math.radians(25.0)  # … when its direction (if reported) agree
 CROSSING_ANGLE = math.radians(40.0)  # a detection this far off the tracked direction is another pipe crossing
 CROSSING_MERGE = 40.0  # m: crossings closer than this are one place
 CROSSING_NEAR = 3.0  # m: a steep detection closer to the tracked line than this is at the crossing point itself
+CONTINUATION_LINE = 45.0  # m: a continuation's line passes this close to where the pipe was lost
 PARALLEL_ANGLE = math.radians(20.0)  # a re-sighting this close to the lost direction runs parallel to it
 PARALLEL_OFFSET = 40.0  # m: … and this far beside the lost pipe's line it is a neighbouring pipe
 
@@ -129,6 +130,7 @@ class PipeTracker:
     end_to_end: bool = False
     search_deadline: float | None = None  # set by the local search: when its pattern is over
     reach: float = 160.0  # m from the frontier within which a search may find the continuation
+    probe_reach: float = 0.0  # … and m ahead along the lost line (within CROSS_SEARCHING of it): the search's probe leg
     surveying: bool = True  # the survey is running (set per tick from the phase)
     leg_since: float = -math.inf  # only positions detected after this enter the line fit (a bend starts a new leg)
     odometry: list[tuple[float, float]] = field(default_factory=list)  # (t, distance travelled, m)
@@ -164,8 +166,8 @@ class PipeTracker:
         if fresh and (self.frontier is None or searching):
             confirmed = self._confirm(det, searching, bearing)
             fresh = bool(confirmed)
-            if confirmed and self._parallel_neighbour(confirmed, det, bearing):
-                for i in confirmed:  # a neighbouring parallel pipe, not this one's continuation
+            if confirmed and (self._parallel_neighbour(confirmed, det, bearing) or self._off_continuation(confirmed, det)):
+                for i in confirmed:  # a neighbouring parallel pipe, or clutter: not this one's continuation
                     self.positions[i] = replace(self.positions[i], fresh=False)
                 confirmed, fresh = [], False
         self.positions.append(
@@ -203,6 +205,25 @@ class PipeTracker:
         pts = [(self.positions[i].north, self.positions[i].east) for i in idx] + [(det.north, det.east)]
         cross = sum(self._cross(n, e) for n, e in pts) / len(pts)
         return abs(cross) > PARALLEL_OFFSET
+
+    def _off_continuation(self, idx: list[int], det: Detection) -> bool:
+        """A re-sighting during the local search whose line passes farther than CONTINUATION_LINE
+        from where the pipe was lost: the continuation of a pipe starts there (its line runs
+        through the frontier after a gap, through a bend's vertex just beyond it after a bend),
+        while a linear feature elsewhere — a canyon wall, a sand wave — crosses the rings anywhere."""
+        if self.frontier is None or self.direction is None or self.surveying:
+            return False
+        pts = np.array([(self.positions[i].north, self.positions[i].east) for i in idx] + [(det.north, det.east)])
+        axis = _axial_mean([b for i in idx if (b := self.positions[i].bearing) is not None]
+                           + ([b] if (b := getattr(det, "pipe_bearing", None)) is not None else []))
+        if axis is None:
+            if np.ptp(pts, axis=0).max() < 5.0:
+                return False
+            _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+            axis = (float(vt[0, 0]), float(vt[0, 1]))
+        c = pts.mean(axis=0)
+        rn, re = self.frontier[0] - c[0], self.frontier[1] - c[1]
+        return abs(rn * axis[1] - re * axis[0]) > CONTINUATION_LINE
 
     def _crossing(self, n: float, e: float, bearing: float) -> bool:
         """While tracking: a detection beside the tracked line whose direction is steep to it is another
@@ -398,7 +419,10 @@ class PipeTracker:
             # The continuation may leave the last detection in any direction (a bend, an S-bend,
             # after a buried stretch): anything within reach that is not the pipe this pass has
             # already tracked may be it — the confirmation rule decides.
-            if not self.surveying and math.hypot(n - self.frontier[0], e - self.frontier[1]) > self.reach:
+            if (not self.surveying and math.hypot(n - self.frontier[0], e - self.frontier[1]) > self.reach
+                    and not (0.0 <= self._along(n, e) <= self.probe_reach and abs(self._cross(n, e)) <= CROSS_SEARCHING)):
+                # Beyond the rings only the probe's corridor along the lost line counts: a wider
+                # circle would let clutter far to the side (a canyon wall) start a phantom track.
                 return False  # (the survey, back after a sighting was lost, searches everywhere)
             return self._track_distance(n, e) > SEARCH_EXCLUDE
         return self._along(n, e) >= -ALONG_MARGIN and abs(self._cross(n, e)) <= CROSS_TRACKING

@@ -50,6 +50,7 @@ def test_a_search_accepts_a_continuation_at_90_degrees_and_turns() -> None:
         tr.add(Det(float(k), 0.0, 4.0 * k, math.pi / 2), float(k))
     tr.start_tracking(-18.0, 40.0, math.pi / 2)
     assert tr.direction is not None and tr.direction[1] > 0.9
+    tr.surveying = False  # the local search, not the survey
     frontier = tr.frontier
     assert frontier is not None
     now = 100.0  # lost; the search finds the pipe running north from near the last detection
@@ -95,3 +96,19 @@ def test_a_resighting_past_a_gap_on_the_same_line_resumes_at_its_first_detection
     assert tr.add(Det(now + 1, 116.0, -0.3, -0.02), now + 1, searching=True)
     assert tr.direction is not None and tr.direction[0] > 0.9
     assert tr.frontier is not None and math.dist(tr.frontier, (116.0, -0.3)) < 1e-6
+
+
+def test_a_search_does_not_take_a_line_far_from_where_the_pipe_was_lost() -> None:
+    """grid_canyon, detector: a canyon wall seen 65 m beside the lost end, running across the
+    pipe's line, confirmed as the continuation and started a phantom track through the canyon
+    (imaged 0.04). A continuation's line passes near the frontier; that one does not."""
+    tr = PipeTracker(Mission())
+    for k in range(20):  # tracked east along north = 0
+        tr.add(Det(float(k), 0.0, 4.0 * k, math.pi / 2), float(k))
+    tr.start_tracking(-18.0, 40.0, math.pi / 2)
+    tr.surveying = False  # the local search, not the survey
+    frontier = tr.frontier
+    now = 100.0  # lost; the search sees a line running north 65 m beside the end
+    assert not tr.add(Det(now, 20.0, 76.0 + 65.0, 0.0), now, searching=True)
+    assert not tr.add(Det(now + 2, 45.0, 76.5 + 65.0, 0.02), now + 2, searching=True)
+    assert tr.frontier == frontier and tr.direction is not None and tr.direction[1] > 0.9

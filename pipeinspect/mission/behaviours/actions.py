@@ -350,7 +350,8 @@ class LocalSearch(ManeuverLeaf):
         tracker.reach = search_radii(swath, p.local_search_reach)[-1] + swath
         pts = ring_points(tracker.frontier, d, tracker.side or 1.0, swath, p.local_search_reach, p.local_search_sweep,
                           p.local_search_probe, p.standoff)
-        tracker.reach = max(tracker.reach, math.dist(tracker.frontier, pts[-1]) + swath)
+        tracker.probe_reach = search_radii(swath, p.local_search_reach)[-1] + p.local_search_probe + 0.5 * swath \
+            if p.local_search_probe > 0.0 else 0.0
         here = (state.north, state.east)
         length = math.dist(here, pts[0]) + sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
         z, units = _survey_z(p.survey_depth, p.tracking_altitude)
@@ -622,6 +623,7 @@ class InspectSegments(ManeuverLeaf):
     TURN_ROOM = 30.0  # m more of it when the vehicle must turn about to start the route
     ON_ROUTE = 12.0  # m: farther from the route, the vehicle is still joining it
     CAMERA_FRESH = 4.0  # s: the camera saw the pipe this recently: the side-scan is not needed
+    SONAR_LEASH = 3.0  # m: the side-scan moves the route at most this far from where the camera last saw the pipe
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name, ctx)
@@ -631,6 +633,7 @@ class InspectSegments(ManeuverLeaf):
         super().initialise()
         self._fixing = False
         self._shift = (0.0, 0.0)
+        self._camera_shift = (0.0, 0.0)  # the shift of the route on which the camera last saw the pipe
         self._offset: float | None = None
         self._seen = 0
         self._route: list[tuple[float, float]] = []
@@ -725,15 +728,20 @@ class InspectSegments(ManeuverLeaf):
         for s in self.ctx.camera_sightings:
             seen.append((state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs, 1.0))
             self._camera_at = self.now()
+            self._camera_shift = self._shift
         self.ctx.camera_sightings.clear()
         # The side-scan fills in where the camera does not see the pipe (it left the footprint,
         # or is under sand). Its false alarms must not pull the route: only detections close to
-        # where the pipe is expected count.
+        # where the pipe is expected count, and none farther than SONAR_LEASH from the route the
+        # camera last confirmed — a run of clutter each agreeing with the last (a canyon wall)
+        # walked the route 30 m off the pipe, shift by shift.
         if self.now() - self._camera_at > self.CAMERA_FRESH:
             expected = self._offset or 0.0
+            confirmed = [(n + self._camera_shift[0], e + self._camera_shift[1]) for n, e in self._route]
             for d in self.get(keys.DETECTIONS) or []:
                 _, cross, dist = _project(route, (d.north, d.east))
-                if dist <= self.SONAR_GATE and abs(cross - expected) <= self.SONAR_AGREE:
+                if (dist <= self.SONAR_GATE and abs(cross - expected) <= self.SONAR_AGREE
+                        and _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH):
                     seen.append((d.north, d.east, d.score))
         for n, e, score in seen:
             _, cross, dist = _project(route, (n, e))
