@@ -7,7 +7,7 @@ name: default
 base: ../scenarios/default.yaml
 overrides:
   survey_area: {north: 0.0, east: -200.0, bearing: 0.0, length: 500.0, width: 400.0}
-  mission: {max_mission_time: 4000.0}
+  mission: {max_mission_time: 5000.0}  # the local search's probe leg adds ~4 min per pipe end
 runs: 1000
 seed: 2024
 perception: oracle

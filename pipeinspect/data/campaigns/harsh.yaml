@@ -4,7 +4,7 @@ name: harsh
 base: ../scenarios/default.yaml
 overrides:
   survey_area: {north: 0.0, east: -200.0, bearing: 0.0, length: 500.0, width: 400.0}
-  mission: {max_mission_time: 4000.0, search_timeout: 90.0}
+  mission: {max_mission_time: 5000.0, search_timeout: 90.0}
 runs: 300
 seed: 4242
 perception: oracle
