@@ -64,8 +64,15 @@ def test_default_mission_in_lockstep_equals_in_process(tmp_path: Path) -> None:
     print({k: (local[k], remote.get(k)) for k in local if local[k] != remote.get(k)}, log.strip().splitlines()[-1])
     assert "malformed 0" in log
     assert remote["outcome"] == "completed" and remote["error"] is None
-    assert {k: v for k, v in remote.items() if k not in WALL_KEYS | ENERGY_KEYS} == \
-        {k: v for k, v in local.items() if k not in WALL_KEYS | ENERGY_KEYS}
+    # Equal up to the last rounded digit: IMC carries some fields as fp32, so a metric that sits
+    # on a rounding boundary (inspection_offset_rms_m 3.275 vs 3.276) may round either way.
+    same = {k: v for k, v in local.items() if k not in WALL_KEYS | ENERGY_KEYS}
+    assert set(remote) - WALL_KEYS - ENERGY_KEYS == set(same)
+    for k, v in same.items():
+        if isinstance(v, float) and isinstance(remote[k], float):
+            assert remote[k] == pytest.approx(v, rel=1e-3, abs=1e-3), k
+        else:
+            assert remote[k] == v, k
     assert remote["energy_used_wh"] == pytest.approx(local["energy_used_wh"], rel=0.01)
     assert remote["tick_lag_p99_s"] == 0.0 and remote["ticks_late_over_1s"] == 0  # the vehicle waited
 
