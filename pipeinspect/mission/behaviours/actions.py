@@ -633,7 +633,7 @@ class InspectSegments(ManeuverLeaf):
         super().initialise()
         self._fixing = False
         self._shift = (0.0, 0.0)
-        self._camera_shift = (0.0, 0.0)  # the shift of the route on which the camera last saw the pipe
+        self._camera_shift: tuple[float, float] | None = None  # the shift of the route on which the camera last saw the pipe
         self._offset: float | None = None
         self._seen = 0
         self._route: list[tuple[float, float]] = []
@@ -737,11 +737,14 @@ class InspectSegments(ManeuverLeaf):
         # walked the route 30 m off the pipe, shift by shift.
         if self.now() - self._camera_at > self.CAMERA_FRESH:
             expected = self._offset or 0.0
-            confirmed = [(n + self._camera_shift[0], e + self._camera_shift[1]) for n, e in self._route]
+            # (Before the camera has seen the pipe at all, the route may lie metres off it — the
+            # navigation drifted since the positions were stored — and the side-scan alone finds it.)
+            cam = self._camera_shift
+            confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
             for d in self.get(keys.DETECTIONS) or []:
                 _, cross, dist = _project(route, (d.north, d.east))
                 if (dist <= self.SONAR_GATE and abs(cross - expected) <= self.SONAR_AGREE
-                        and _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH):
+                        and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH)):
                     seen.append((d.north, d.east, d.score))
         for n, e, score in seen:
             _, cross, dist = _project(route, (n, e))
