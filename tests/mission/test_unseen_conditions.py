@@ -180,3 +180,17 @@ def test_a_cross_current_leaves_no_steady_offset_on_the_inspection(tmp_path: Pat
     offsets = inspection_offsets(tmp_path, sc)
     assert float(np.median(offsets)) < 0.5, float(np.median(offsets))
     assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
+
+
+def test_at_one_percent_drift_the_side_scan_finds_the_pipe_before_the_camera_does(tmp_path: Path) -> None:
+    """drift_10, seed 5: the inspection route starts metres off the pipe and only the side-scan
+    can pull it over. A leash of the side-scan to the planned route, before the camera had seen
+    the pipe once, kept it off for the whole pass (imaged 0.00)."""
+    from pipeinspect import resources
+    from pipeinspect.config.loader import load_scenario
+
+    path = resources.data_path("scenarios") / "suite" / "drift_10.yaml"
+    sc = load_scenario(path, mission=True)
+    opts = RunOptions(seed=5, out=tmp_path, perception="oracle", images=False, progress=False, plots=False)
+    m = MissionRun(sc, opts, path.parent).run()
+    assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
