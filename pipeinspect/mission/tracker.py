@@ -86,7 +86,8 @@ KNOWN_BEARING = math.radians(25.0)  # … when its direction (if reported) agree
 CROSSING_ANGLE = math.radians(40.0)  # a detection this far off the tracked direction is another pipe crossing
 CROSSING_MERGE = 40.0  # m: crossings closer than this are one place
 CROSSING_NEAR = 3.0  # m: a steep detection closer to the tracked line than this is at the crossing point itself
-CONTINUATION_LINE = 45.0  # m: a continuation's line passes this close to where the pipe was lost
+CONTINUATION_LINE = 20.0  # m: a continuation's line passes this close to where the pipe was lost,
+CONTINUATION_SLOPE = 0.5  # … plus this much per m of distance (its direction, from a few detections, is noisy)
 PARALLEL_ANGLE = math.radians(20.0)  # a re-sighting this close to the lost direction runs parallel to it
 PARALLEL_OFFSET = 40.0  # m: … and this far beside the lost pipe's line it is a neighbouring pipe
 
@@ -208,7 +209,7 @@ class PipeTracker:
 
     def _off_continuation(self, idx: list[int], det: Detection) -> bool:
         """A re-sighting during the local search whose line passes farther than CONTINUATION_LINE
-        from where the pipe was lost: the continuation of a pipe starts there (its line runs
+        (+ CONTINUATION_SLOPE per m away) from where the pipe was lost: the continuation of a pipe starts there (its line runs
         through the frontier after a gap, through a bend's vertex just beyond it after a bend),
         while a linear feature elsewhere — a canyon wall, a sand wave — crosses the rings anywhere."""
         if self.frontier is None or self.direction is None or self.surveying:
@@ -223,7 +224,7 @@ class PipeTracker:
             axis = (float(vt[0, 0]), float(vt[0, 1]))
         c = pts.mean(axis=0)
         rn, re = self.frontier[0] - c[0], self.frontier[1] - c[1]
-        return abs(rn * axis[1] - re * axis[0]) > CONTINUATION_LINE
+        return abs(rn * axis[1] - re * axis[0]) > CONTINUATION_LINE + CONTINUATION_SLOPE * math.hypot(rn, re)
 
     def _crossing(self, n: float, e: float, bearing: float) -> bool:
         """While tracking: a detection beside the tracked line whose direction is steep to it is another
