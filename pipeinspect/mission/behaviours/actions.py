@@ -372,14 +372,15 @@ def ring_points(centre: tuple[float, float], direction: tuple[float, float], sid
     sweep = math.radians(sweep_deg)
     n_pts = max(4, math.ceil(2 * sweep / math.radians(10.0)))
     pts: list[tuple[float, float]] = []
-    for k, r in enumerate(search_radii(swath, reach)):
+    radii = search_radii(swath, reach)
+    for k, r in enumerate(radii):
         sign = side if k % 2 == 0 else -side  # start on the vehicle's side, alternate
         for j in range(n_pts + 1):
             a = sign * (sweep - 2 * sweep * j / n_pts)
             pts.append((fn + r * (math.cos(a) * d[0] + math.sin(a) * right[0]),
                         fe + r * (math.cos(a) * d[1] + math.sin(a) * right[1])))
     if probe > 0.0:
-        last = search_radii(swath, reach)[-1]
+        last = radii[-1]
         s = math.copysign(1.0, (pts[-1][0] - fn) * right[0] + (pts[-1][1] - fe) * right[1])  # the side it ended on
         for along in (last, last + probe):
             pts.append((fn + along * d[0] + s * standoff * right[0], fe + along * d[1] + s * standoff * right[1]))
