@@ -63,6 +63,14 @@ ISOLATED = 10.0  # m: a stored position with fewer than two others this near is 
 ROUTE_TOLERANCE = 1.5  # m an inspection leg may pass beside the positions it skips
 BEND_ANGLE = math.radians(20.0)  # legs turning more than this either side of a gap in the positions meet at a bend
 ON_LINE = 5.0  # m: a stored position this far from the line of its neighbours is an outlier
+STRAIGHT_WINDOW = 50.0  # m of route either side of a cluster that say whether the pipe runs straight there
+STRAIGHT_SPREAD = 1.5  # m: the median distance of those clusters, each side, from their common line when it does
+STRAIGHT_INLIER = 2.0  # m: … and those within this of it fix the line
+STRAIGHT_MOVE = 0.8  # m: a cluster farther than this off that line is put back on it
+STRAY_END_GAP = 50.0  # m: an end of the chain this far from the rest …
+STRAY_END_POSITIONS = 10  # … holding fewer positions than this …
+STRAY_END_OFF = 10.0  # … and this far off the line of the chain's next clusters is clutter, not the pipe
+OFF_ROUTE = 20.0  # m: a tracking position this far from every inspection route is not on a pipe the mission inspected
 NEIGHBOURHOOD = 15.0  # m of arc either side that define that line
 END_OVERSHOOT = 8.0  # m the inspection runs past each end of the stored positions
 FIT_POINTS = 60  # at most this many recent positions enter the fit
@@ -147,6 +155,7 @@ class PipeTracker:
     survey_row: int = 0  # the farthest survey row reached
     search_since: float | None = None  # when the search for this pipe began
     work_since: tuple[float, float | None] | None = None  # (time, battery %) when tracking this pipe began
+    routes: dict[int, list[tuple[float, float]]] = field(default_factory=dict)  # each pipe's latest inspection route, by its first pass
 
     # -- detections ---------------------------------------------------------------------
     def add(self, det: Detection, now: float, searching: bool = False) -> bool:
@@ -628,9 +637,10 @@ class PipeTracker:
     def survey_result(self) -> list[StoredPosition]:
         """The pipe track the survey delivers: the fresh positions where the survey puts them, less
         the tracking positions the inspection measured again (a pass low over the pipe beats a
-        side-scan return from the stand-off) and isolated ones (a false alarm that passed the
-        gates has no neighbours: along a tracked pipe positions lie a metre or two apart). As
-        stored (navigation frame): :meth:`surveyed` places each."""
+        side-scan return from the stand-off), isolated ones (a false alarm that passed the
+        gates has no neighbours: along a tracked pipe positions lie a metre or two apart) and,
+        once a route was planned, those OFF_ROUTE from every route (clutter the route left out
+        as not on the pipe). As stored (navigation frame): :meth:`surveyed` places each."""
         pos = [p for p in self.positions if p.fresh]
         if not pos:
             return []
@@ -641,6 +651,13 @@ class PipeTracker:
         if inspected.any():
             d, _ = cKDTree(xy[inspected]).query(xy[~inspected], distance_upper_bound=SUPERSEDED)
             keep[~inspected] &= ~np.isfinite(d)
+        if self.routes:
+            raw = np.array([(p.north, p.east) for p in pos], dtype=float)
+            near = np.zeros(len(pos), dtype=bool)
+            for route in self.routes.values():
+                near |= _near_polyline(raw, np.asarray(route, dtype=float), OFF_ROUTE)
+            unrouted = self.pipe_first_pass not in self.routes  # the current pipe's route is not planned yet
+            keep &= near | inspected | np.array([unrouted and p.pass_index >= self.pipe_first_pass for p in pos])
         return [p for p, k in zip(pos, keep, strict=True) if k]
 
     # -- inspection ---------------------------------------------------------------------
@@ -660,6 +677,7 @@ class PipeTracker:
         fresh = [(p.north, p.east) for p in sorted(self.positions, key=lambda p: p.t)
                  if p.fresh and p.pass_index >= self.pipe_first_pass]
         out = _chain(fresh, spacing)
+        self.routes[self.pipe_first_pass] = out
         if start is not None and len(out) > 1 and math.dist(out[-1], start) < math.dist(out[0], start):
             out.reverse()
         if len(out) >= 2:  # run past both ends: the last detections lag the true ends
@@ -692,6 +710,7 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     floor = min(3.0, 0.2 * float(np.median(counts)))
     members = [m for m, c in zip(members, counts, strict=True) if c >= floor] or members
     med = np.array([np.median(xy[m], axis=0) for m in members])
+    sizes = np.array([len(m) for m in members])
     if len(med) < 2:
         return [(float(med[0, 0]), float(med[0, 1]))]
     # An end of the chain: the cluster farthest from an arbitrary one (then chain greedily).
@@ -705,7 +724,8 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
         nxt = int(idx[int(np.argmin(d))])
         order.append(nxt)
         left.discard(nxt)
-    chain = med[_untangle(med, order)]
+    order = _untangle(med, order)
+    chain, sizes = _drop_stray_ends(med[order], sizes[order])
     # Stray clusters (a false alarm inside the tracking gate): off the line of the two chain
     # neighbours before them and off the line of the two after. A cluster on either line is
     # kept: an end cluster lies on its neighbours' extension, the vertex of a sharp bend on
@@ -714,7 +734,7 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     for j in range(len(chain)):
         sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
         keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
-    chain = _bend_vertices(chain[np.array(keep)], spacing)
+    chain = _bend_vertices(_straighten(chain[np.array(keep)]), spacing)
     # Thinned to ``spacing``, but never so that a leg of the route passes farther than
     # ROUTE_TOLERANCE from a cluster it skips (the corner of a sharp bend).
     kept = [0]
@@ -752,6 +772,71 @@ def _untangle(pts: NDArray, order: list[int], window: int = 8) -> list[int]:
                     order[i + 1: k + 1] = order[i + 1: k + 1][::-1]
                     improved = True
     return order
+
+
+def _drop_stray_ends(chain: NDArray, sizes: NDArray) -> tuple[NDArray, NDArray]:
+    """``chain`` without an end group that is clutter: a few positions (fewer than
+    STRAY_END_POSITIONS in all), STRAY_END_GAP or more from the rest of the chain and
+    STRAY_END_OFF off the line of the next clusters. A false sighting confirmed near a pipe's
+    end (deep water: 130 m away) otherwise heads the route, and the inspection flies to it."""
+    for _ in range(2):
+        links = np.hypot(*np.diff(chain, axis=0).T)
+        for j, link in enumerate(links):
+            if link >= STRAY_END_GAP and sizes[: j + 1].sum() < STRAY_END_POSITIONS and len(chain) - j - 1 >= 2:
+                rest = chain[j + 1: j + 5]
+                if min(_off_line(p, rest[0], rest[-1]) for p in chain[: j + 1]) > STRAY_END_OFF:
+                    chain, sizes = chain[j + 1:], sizes[j + 1:]
+                break
+            if sizes[: j + 1].sum() >= STRAY_END_POSITIONS:
+                break
+        chain, sizes = chain[::-1], sizes[::-1]  # then the other end
+    return chain, sizes
+
+
+def _straighten(chain: NDArray) -> NDArray:
+    """``chain`` with clusters that stick out of a straight stretch put back on its line.
+
+    The detector's errors come in bursts (one window of pings, one misplaced streak: five
+    positions 4.5 m off), and one such cluster on the route bends it out of the camera's
+    ±2.8 m footprint for a few metres. Where the clusters within STRAIGHT_WINDOW before *and*
+    after a cluster lie on one line (least median of squares over the pairs of them, each
+    side's median distance within STRAIGHT_SPREAD) the pipe runs straight there, and the
+    cluster is moved onto that line. At a bend the two sides lie on different lines: nothing
+    moves."""
+    n = len(chain)
+    if n < 5:
+        return chain
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(chain, axis=0).T))])
+    out = chain.copy()
+    for j in range(1, n - 1):
+        idx = np.flatnonzero((np.abs(arc - arc[j]) <= STRAIGHT_WINDOW) & (np.arange(n) != j))
+        before = int((idx < j).sum())
+        if before < 2 or len(idx) - before < 2:
+            continue
+        pts = chain[idx]
+        a, b = np.triu_indices(len(pts), 1)
+        d = pts[b] - pts[a]
+        length = np.hypot(d[:, 0], d[:, 1])
+        ok = length >= 3.0
+        if not ok.any():
+            continue
+        a, d, length = a[ok], d[ok], length[ok]
+        normal = np.stack([-d[:, 1], d[:, 0]], axis=1) / length[:, None]
+        resid = np.abs(np.einsum("lk,pk->lp", normal, pts) - np.einsum("lk,lk->l", normal, pts[a])[:, None])
+        best = int(np.argmin(np.median(resid, axis=1)))
+        r = resid[best]
+        if np.median(r[:before]) > STRAIGHT_SPREAD or np.median(r[before:]) > STRAIGHT_SPREAD:
+            continue
+        inliers = pts[r <= STRAIGHT_INLIER]
+        if len(inliers) < 3:
+            continue
+        centre = inliers.mean(axis=0)
+        axis = np.linalg.svd(inliers - centre, full_matrices=False)[2][0]
+        nrm = np.array([-axis[1], axis[0]])
+        off = float((chain[j] - centre) @ nrm)
+        if abs(off) > STRAIGHT_MOVE:
+            out[j] = chain[j] - off * nrm
+    return out
 
 
 def _bend_vertices(chain: NDArray, spacing: float, legs: int = 4) -> NDArray:
@@ -812,6 +897,18 @@ def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:
     if n < 1e-9:
         return math.hypot(float(p[0] - a[0]), float(p[1] - a[1]))
     return abs(float(d[0] * (p[1] - a[1]) - d[1] * (p[0] - a[0]))) / n
+
+
+def _near_polyline(pts: NDArray, line: NDArray, within: float) -> NDArray:
+    """Which of ``pts`` lie within ``within`` of the polyline ``line`` (a single point: of it)."""
+    if len(line) == 1:
+        return np.hypot(*(pts - line[0]).T) <= within
+    a, b = line[:-1], line[1:]
+    d = b - a
+    n2 = np.maximum(np.einsum("sk,sk->s", d, d), 1e-18)
+    t = np.clip(np.einsum("psk,sk->ps", pts[:, None, :] - a[None], d) / n2, 0.0, 1.0)
+    gap = pts[:, None, :] - a[None] - t[..., None] * d[None]
+    return (np.hypot(gap[..., 0], gap[..., 1]) <= within).any(axis=1)
 
 
 def _off_segment(p: NDArray, a: NDArray, b: NDArray) -> float:
