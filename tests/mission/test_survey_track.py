@@ -97,3 +97,34 @@ def test_the_chain_does_not_double_back_across_a_gap() -> None:
     clusters = np.array([(409.7, 53.2), (406.2, 35.1), (394.6, 0.9), (398.5, -0.5), (383.2, 0.2), (368.7, 0.2)])
     assert _untangle(clusters, [0, 1, 2, 3, 4, 5]) == [0, 1, 3, 2, 4, 5]
     assert _untangle(clusters, [0, 1, 3, 2, 4, 5]) == [0, 1, 3, 2, 4, 5]  # nothing to undo
+
+
+def _route_off_pipe(route: np.ndarray, pipe_north: float = 0.0) -> float:
+    """Largest distance of a route along north = ``pipe_north`` from it, sampled every 0.5 m."""
+    dense = np.vstack([np.linspace(a, b, max(2, int(math.dist(a, b) / 0.5))) for a, b in zip(route[:-1], route[1:], strict=True)])
+    return float(np.abs(dense[:, 0] - pipe_north).max())
+
+
+def test_a_burst_of_misplaced_detections_does_not_bend_the_route() -> None:
+    """cross_45 with the detector, seed 1: one window of pings gave five positions 4.5 m beside a
+    straight pipe; their cluster kinked the route out of the camera's ±2.8 m footprint (imaged
+    0.924). On a straight stretch such a cluster is put back on the line of its neighbours."""
+    rng = np.random.default_rng(7)
+    pts = [(rng.normal(0.0, 0.6), e) for e in np.arange(0.0, 600.0, 2.5)]
+    for at, side in ((120.0, 4.5), (300.0, -4.0), (455.0, 4.6)):
+        pts += [(side + rng.normal(0.0, 0.2), at + rng.normal(0.0, 1.0)) for _ in range(5)]
+    route = np.array(_chain([pts[i] for i in rng.permutation(len(pts))], 10.0))
+    assert _route_off_pipe(route) < 1.5
+
+
+def test_clutter_beyond_an_end_is_neither_route_nor_track() -> None:
+    """deep_100 with the detector: six false positions confirmed 130 m beyond the pipe's end
+    headed the route, and the track's RMS was 13.5 m."""
+    tr = PipeTracker(Mission())
+    tr.positions = [_stored(float(k), 0.0, 2.0 * k) for k in range(200)]  # the pipe: east 0–398
+    clutter = [_stored(300.0 + k, 50.0 + 0.5 * k, 520.0 + k) for k in range(6)]
+    tr.positions += clutter
+    route = np.array(tr.inspection_waypoints(10.0))
+    assert route[:, 1].max() < 410.0 and _route_off_pipe(route) < 1.0
+    track = tr.survey_result()
+    assert not any(p in track for p in clutter) and len(track) == 200
