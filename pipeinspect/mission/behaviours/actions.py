@@ -605,7 +605,7 @@ class InspectSegments(ManeuverLeaf):
     and the current pushes the vehicle off. The camera (and the side-scan, where the pipe
     leaves the footprint or lies under sand) says where the pipe is relative to the vehicle:
     its cross-track offset from the route, filtered, shifts the rest of the route
-    (re-commanded at most every ``REISSUE_PERIOD``), and each sighting is stored as a
+    (re-commanded at most every ``REISSUE_PERIOD``, ``REISSUE_URGENT`` when it is large), and each sighting is stored as a
     corrected pipe position. First, when wanted, a GPS pop-up on the route's approach
     (:class:`NavigationFix`) corrects the stored positions and the route is planned again. RUNNING (``status`` = m_inspect) while the path runs; SUCCESS
     with ``phase`` = end when it is done. Reads ``inspection``, ``new_detections``,
@@ -616,6 +616,8 @@ class InspectSegments(ManeuverLeaf):
     WRITES = (keys.STATUS, keys.PHASE, keys.INSPECTION)
     STATUS = keys.Status.INSPECT
     REISSUE_PERIOD = 15.0  # s between route corrections (each restarts the FollowPath: few plan changes)
+    URGENT_OFFSET = 1.2  # m: a filtered offset this large is corrected after only REISSUE_URGENT
+    REISSUE_URGENT = 4.0  # s (the camera sees ±2.8 m: a kink of the stored route leaves it in ~10 m)
     MIN_SHIFT = 0.4  # m: smaller filtered offsets are left alone
     GAIN = 0.5  # weight of each new cross-track measurement in the filtered offset
     SONAR_GATE = 15.0  # m: sonar detections farther from the route are not this pipe
@@ -693,7 +695,8 @@ class InspectSegments(ManeuverLeaf):
             return self.running()
         self._measure(state)
         if (self._offset is not None and self._seen >= 3 and abs(self._offset) >= self.MIN_SHIFT
-                and self.now() - self._last_issue >= self.REISSUE_PERIOD):
+                and self.now() - self._last_issue >= (self.REISSUE_URGENT if abs(self._offset) >= self.URGENT_OFFSET
+                                                      else self.REISSUE_PERIOD)):
             self._correct(state)
         return self.running()
 
