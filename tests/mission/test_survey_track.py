@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from pipeinspect.config.scenario import Mission
-from pipeinspect.mission.tracker import PipeTracker, StoredPosition, _chain, _untangle
+from pipeinspect.mission.tracker import END_OVERSHOOT, PipeTracker, StoredPosition, _chain, _untangle
 
 
 def _stored(t: float, n: float, e: float, pass_index: int = 0) -> StoredPosition:
@@ -125,6 +125,6 @@ def test_clutter_beyond_an_end_is_neither_route_nor_track() -> None:
     clutter = [_stored(300.0 + k, 50.0 + 0.5 * k, 520.0 + k) for k in range(6)]
     tr.positions += clutter
     route = np.array(tr.inspection_waypoints(10.0))
-    assert route[:, 1].max() < 410.0 and _route_off_pipe(route) < 1.0
+    assert route[:, 1].max() < 400.0 + END_OVERSHOOT and _route_off_pipe(route) < 1.0
     track = tr.survey_result()
     assert not any(p in track for p in clutter) and len(track) == 200
