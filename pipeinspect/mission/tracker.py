@@ -724,8 +724,8 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
         nxt = int(idx[int(np.argmin(d))])
         order.append(nxt)
         left.discard(nxt)
-    order = _untangle(med, order)
-    chain, sizes = _drop_stray_ends(med[order], sizes[order])
+    chain, _ = _drop_stray_ends(med[order], sizes[order])  # before the 2-opt, which would fold the route towards them
+    chain = chain[_untangle(chain, list(range(len(chain))))]
     # Stray clusters (a false alarm inside the tracking gate): off the line of the two chain
     # neighbours before them and off the line of the two after. A cluster on either line is
     # kept: an end cluster lies on its neighbours' extension, the vertex of a sharp bend on
@@ -764,10 +764,12 @@ def _untangle(pts: NDArray, order: list[int], window: int = 8) -> list[int]:
     improved, rounds = True, 0
     while improved and rounds < 10:
         improved, rounds = False, rounds + 1
-        for i in range(n - 2):
+        # The first clusters too (i = -1: the path's start moves): the chain begins at the
+        # cluster farthest from an arbitrary one, which can lie a few metres in from the end.
+        for i in range(-1, n - 2):
             for k in range(i + 2, min(i + 1 + window, n)):
-                before = d(i, i + 1) + (d(k, k + 1) if k + 1 < n else 0.0)
-                after = d(i, k) + (d(i + 1, k + 1) if k + 1 < n else 0.0)
+                before = (d(i, i + 1) if i >= 0 else 0.0) + (d(k, k + 1) if k + 1 < n else 0.0)
+                after = (d(i, k) if i >= 0 else 0.0) + (d(i + 1, k + 1) if k + 1 < n else 0.0)
                 if after < before - 1e-6:
                     order[i + 1: k + 1] = order[i + 1: k + 1][::-1]
                     improved = True

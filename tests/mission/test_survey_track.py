@@ -128,3 +128,17 @@ def test_clutter_beyond_an_end_is_neither_route_nor_track() -> None:
     assert route[:, 1].max() < 400.0 + END_OVERSHOOT and _route_off_pipe(route) < 1.0
     track = tr.survey_result()
     assert not any(p in track for p in clutter) and len(track) == 200
+
+
+def test_the_route_does_not_fold_back_at_its_first_clusters() -> None:
+    """deep_100 with the detector, seed 1: the chain's end ran 43 → 7 → 28 m along the pipe (the
+    2-opt could not move a path's first cluster, and it had arranged the end towards two clutter
+    clusters 500 m away before they were dropped). The inspection turned about at the end and
+    flew the whole pipe back 5-12 m beside it: imaged 0.05."""
+    assert _untangle(np.array([(0.0, 26.0), (0.0, 6.0), (0.0, 42.0), (0.0, 55.0), (0.0, 70.0)]), [0, 1, 2, 3, 4]) == [1, 0, 2, 3, 4]
+    rng = np.random.default_rng(5)
+    pts = [(rng.normal(0.0, 0.5), e) for e in np.arange(0.0, 400.0, 2.0)]
+    pts += [(480.0 + rng.normal(0.0, 1.0), -300.0 + rng.normal(0.0, 1.0)) for _ in range(6)]  # clutter far beyond east = 0
+    route = np.array(_chain(pts, 10.0))
+    east = route[:, 1] if route[0, 1] < route[-1, 1] else route[::-1, 1]
+    assert np.all(np.diff(east) > 0.0) and _route_off_pipe(route) < 1.5

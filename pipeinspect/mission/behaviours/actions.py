@@ -763,7 +763,15 @@ class InspectSegments(ManeuverLeaf):
         assert self._offset is not None
         route = [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
         normal = _normal_at(route, self._progress)
-        self._shift = (self._shift[0] + self._offset * normal[0], self._shift[1] + self._offset * normal[1])
+        shift = (self._shift[0] + self._offset * normal[0], self._shift[1] + self._offset * normal[1])
+        cam = self._camera_shift
+        if cam is not None and self.now() - self._camera_at > self.CAMERA_FRESH:
+            # The side-scan alone moved it: no farther than SONAR_LEASH from where the camera
+            # last saw the pipe, however many corrections the side-scan makes in a row.
+            dn, de = shift[0] - cam[0], shift[1] - cam[1]
+            scale = min(1.0, self.SONAR_LEASH / max(math.hypot(dn, de), 1e-9))
+            shift = (cam[0] + scale * dn, cam[1] + scale * de)
+        self._shift = shift
         self._issue(state, self._progress + 3.0)
 
     def terminate(self, new_status: Status) -> None:
