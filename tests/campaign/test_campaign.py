@@ -62,17 +62,17 @@ def test_interrupt_then_same_command_resumes(tmp_path: Path) -> None:
            "--out", str(out), "--quiet"]
     env = {**os.environ, INJECT_ENV: "3:hang"}  # run 3 hangs: the interrupt surely comes mid-campaign
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 600  # a hang guard only: on a loaded machine three runs took over 60 s
     while len(read_results(out / "results.csv")) < 3 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the driver and its workers
-    text = proc.communicate(timeout=60)[0].decode()
+    text = proc.communicate(timeout=300)[0].decode()  # a hang guard: a loaded machine took over 60 s to wind down
     assert proc.returncode == 130, text
     before = rows_by_index(out)
     assert sorted(before) == [0, 1, 2]
     with (out / "results.csv").open("a") as f:  # a row torn by a kill mid-write
         f.write('3,123,ok,true,"half a row')
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)  # a hang guard only
     assert done.returncode in (0, 1), done.stdout + done.stderr
     after = rows_by_index(out)
     assert sorted(after) == [0, 1, 2, 3] and after[3]["status"] != "error"

@@ -9,8 +9,10 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
+import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 from dataclasses import dataclass, field
@@ -89,11 +91,13 @@ def open_page(path: Path, checks: dict[str, str], screenshot: Path | None = None
               height: int = 1800) -> PageResult:
     """Load ``path`` in headless Chromium; return console/exception/log errors and the checks' values."""
     assert CHROMIUM is not None, "chromium is not installed (make system installs it)"
-    with tempfile.TemporaryDirectory() as profile:
+    # Chromium's helper processes may still write to the profile as it is removed: a busy
+    # machine made the removal fail ('Directory not empty'), which is not what a test checks.
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--hide-scrollbars",
              "--remote-debugging-address=127.0.0.1", "--remote-debugging-port=0", f"--user-data-dir={profile}",
-             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
             assert proc.stderr is not None
             browser_url = None
@@ -111,8 +115,9 @@ def open_page(path: Path, checks: dict[str, str], screenshot: Path | None = None
             return asyncio.run(_session(target["webSocketDebuggerUrl"], path.resolve().as_uri(), checks, screenshot,
                                         width, height))
         finally:
-            proc.terminate()
+            os.killpg(proc.pid, signal.SIGTERM)  # the browser and its helpers
             try:
-                proc.wait(10)
+                proc.wait(30)
             except subprocess.TimeoutExpired:
-                proc.kill()
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
