@@ -655,7 +655,7 @@ class PipeTracker:
             raw = np.array([(p.north, p.east) for p in pos], dtype=float)
             near = np.zeros(len(pos), dtype=bool)
             for route in self.routes.values():
-                near |= _near_polyline(raw, np.asarray(route, dtype=float), OFF_ROUTE)
+                near |= _near_polyline(raw, np.asarray(route, dtype=float).reshape(-1, 2), OFF_ROUTE)
             unrouted = self.pipe_first_pass not in self.routes  # the current pipe's route is not planned yet
             keep &= near | inspected | np.array([unrouted and p.pass_index >= self.pipe_first_pass for p in pos])
         return [p for p, k in zip(pos, keep, strict=True) if k]
@@ -902,7 +902,9 @@ def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:
 
 
 def _near_polyline(pts: NDArray, line: NDArray, within: float) -> NDArray:
-    """Which of ``pts`` lie within ``within`` of the polyline ``line`` (a single point: of it)."""
+    """Which of ``pts`` lie within ``within`` of the polyline ``line`` (a single point: of it; none: nothing)."""
+    if len(line) == 0:
+        return np.zeros(len(pts), dtype=bool)
     if len(line) == 1:
         return np.hypot(*(pts - line[0]).T) <= within
     a, b = line[:-1], line[1:]

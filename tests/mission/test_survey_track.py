@@ -128,6 +128,8 @@ def test_clutter_beyond_an_end_is_neither_route_nor_track() -> None:
     assert route[:, 1].max() < 400.0 + END_OVERSHOOT and _route_off_pipe(route) < 1.0
     track = tr.survey_result()
     assert not any(p in track for p in clutter) and len(track) == 200
+    tr.routes[2] = []  # a later track whose route held nothing: no crash, nothing more dropped
+    assert len(tr.survey_result()) == 200
 
 
 def test_the_route_does_not_fold_back_at_its_first_clusters() -> None:
