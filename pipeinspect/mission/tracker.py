@@ -724,7 +724,7 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
         nxt = int(idx[int(np.argmin(d))])
         order.append(nxt)
         left.discard(nxt)
-    chain, _ = _drop_stray_ends(med[order], sizes[order])  # before the 2-opt, which would fold the route towards them
+    chain = _drop_stray_ends(med[order], sizes[order])  # before the 2-opt, which would fold the route towards them
     chain = chain[_untangle(chain, list(range(len(chain))))]
     # Stray clusters (a false alarm inside the tracking gate): off the line of the two chain
     # neighbours before them and off the line of the two after. A cluster on either line is
@@ -776,7 +776,7 @@ def _untangle(pts: NDArray, order: list[int], window: int = 8) -> list[int]:
     return order
 
 
-def _drop_stray_ends(chain: NDArray, sizes: NDArray) -> tuple[NDArray, NDArray]:
+def _drop_stray_ends(chain: NDArray, sizes: NDArray) -> NDArray:
     """``chain`` without an end group that is clutter: a few positions (fewer than
     STRAY_END_POSITIONS in all), STRAY_END_GAP or more from the rest of the chain and
     STRAY_END_OFF off the line of the next clusters. A false sighting confirmed near a pipe's
@@ -792,7 +792,7 @@ def _drop_stray_ends(chain: NDArray, sizes: NDArray) -> tuple[NDArray, NDArray]:
             if sizes[: j + 1].sum() >= STRAY_END_POSITIONS:
                 break
         chain, sizes = chain[::-1], sizes[::-1]  # then the other end
-    return chain, sizes
+    return chain
 
 
 def _straighten(chain: NDArray) -> NDArray:
