@@ -7,6 +7,7 @@ the vehicle has.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -585,10 +586,18 @@ class PipeTracker:
         return self.odometry[-1][1] - self._distance_at(self.last_fix_time)
 
     def _distance_at(self, t: float) -> float:
-        if not self.odometry:
+        """The odometry at time ``t``, linear between its samples (``np.interp``'s arithmetic,
+        by bisection: a fix corrects every stored position with it)."""
+        odo = self.odometry
+        if not odo:
             return 0.0
-        ts = [o[0] for o in self.odometry]
-        return float(np.interp(t, ts, [o[1] for o in self.odometry]))
+        j = bisect.bisect_right(odo, t, key=_first) - 1
+        if j < 0:
+            return odo[0][1]
+        if j >= len(odo) - 1 or odo[j][0] == t:
+            return odo[j][1]
+        (t0, d0), (t1, d1) = odo[j], odo[j + 1]
+        return (d1 - d0) / (t1 - t0) * (t - t0) + d0
 
     def apply_fix(self, since: float, at: float, jump: tuple[float, float],
                   latlon: Callable[[float, float], tuple[float, float]] | None = None,
@@ -684,6 +693,10 @@ class PipeTracker:
             out.insert(0, _extend(out[1], out[0], END_OVERSHOOT))
             out.append(_extend(out[-2], out[-1], END_OVERSHOOT))
         return out
+
+
+def _first(sample: tuple[float, float]) -> float:
+    return sample[0]
 
 
 def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[float, float]]:

@@ -45,12 +45,18 @@ class Thumb:
     uri: str
 
 
-def active_branch(root: Any, active: set[str]) -> list[str]:
-    """The running branch under the priorities selector: at each composite the last child ticked.
+def branch_root(root: Any) -> Any:
+    """The priorities selector the running branch hangs from (``root`` when the tree has none)."""
+    return next((n for n in root.iterate() if n.name == BRANCH_ROOT), root)
+
+
+def active_branch(root: Any, active: set[str], start: Any = None) -> list[str]:
+    """The running branch under the priorities selector (``start``, when the caller found it
+    already): at each composite the last child ticked.
 
     Selectors and sequences tick children in order and stop at the running one, so the last
     ticked child is the one the tree is in."""
-    node = next((n for n in root.iterate() if n.name == BRANCH_ROOT), root)
+    node = start if start is not None else branch_root(root)
     path: list[str] = []
     while True:
         ticked = [c for c in getattr(node, "children", []) if c.name in active]
@@ -70,10 +76,13 @@ class ReportCollector(RunObserver):
     thumbs: list[Thumb] = field(default_factory=list)
     thumb_every: float = 20.0  # s between kept thumbnails; doubles when they would exceed MAX_THUMBS
     _next_thumb: float = -1.0
+    _branch_root: Any = None
 
     def on_tick(self, run: MissionRun, state: TickState) -> None:
         extend(self.maneuvers, state.t, run.backend.maneuver_state().kind)
-        extend(self.branches, state.t, " › ".join(active_branch(run.root, state.active)) or "-")
+        if self._branch_root is None:  # the tree's shape is fixed for the run: find the selector once
+            self._branch_root = branch_root(run.root)
+        extend(self.branches, state.t, " › ".join(active_branch(run.root, state.active, self._branch_root)) or "-")
 
     def on_camera(self, run: MissionRun, t: float, frame: Any) -> None:
         if t < self._next_thumb:

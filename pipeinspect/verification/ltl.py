@@ -312,7 +312,10 @@ def _not(a: list[bool]) -> list[bool]:
     return [not x for x in a]
 
 
-def _atom_table(f: Formula, trace: Sequence[Mapping[str, Value]]) -> dict[Atom, list[bool]]:
+def _atom_table(f: Formula, trace: Sequence[Mapping[str, Value]],
+                column: Callable[[Atom], list[bool]] | None = None) -> dict[Atom, list[bool]]:
+    if column is not None:
+        return {a: column(a) for a in atoms(f)}
     return {a: [a.holds(s) for s in trace] for a in atoms(f)}
 
 
@@ -416,16 +419,19 @@ def nnf(f: Formula, negate: bool = False) -> Formula:
     raise ValueError(f"unknown operator {f.op}")
 
 
-def evaluate_prefix(f: Formula, trace: Sequence[Mapping[str, Value]], beyond: bool) -> bool:
+def evaluate_prefix(f: Formula, trace: Sequence[Mapping[str, Value]], beyond: bool,
+                    column: Callable[[Atom], list[bool]] | None = None) -> bool:
     """Truth of ``f`` on a finite prefix whose unknown continuation makes every subformula ``beyond``.
 
     On the negation normal form this bounds every infinite continuation: ``beyond=True`` gives an
     upper bound (False = every continuation violates ``f``: a bad prefix), ``beyond=False`` a lower
-    bound (True = every continuation satisfies ``f``: a good prefix).
+    bound (True = every continuation satisfies ``f``: a good prefix). ``column(atom)``, when
+    given, is the atom's truth at each position of ``trace`` (a caller evaluating many
+    formulas on one trace computes each atom once).
     """
     g0 = nnf(f)
     n = len(trace)
-    table = _atom_table(g0, trace)
+    table = _atom_table(g0, trace, column)
 
     # Positions 0..n, where n stands for "beyond the end".
     def temporal(op: str, a: list[bool], b: list[bool] | None) -> list[bool]:

@@ -23,7 +23,7 @@ import py_trees
 
 from .abstraction import Value
 from .counterexample import real_tree_snapshot
-from .ltl import atoms, evaluate_prefix, prefix_verdict
+from .ltl import Atom, atoms, evaluate_prefix, prefix_verdict
 from .properties import Property, parse_properties
 
 
@@ -67,13 +67,21 @@ class Monitor:
     def violations(self) -> list[Violation]:
         """The violated properties, each with the first tick whose prefix is bad."""
         out = []
+        columns: dict[Atom, list[bool]] = {}
+
+        def column(atom: Atom) -> list[bool]:  # properties share atoms: each is evaluated on the trace once
+            if atom not in columns:
+                columns[atom] = [atom.holds(s) for s in self._trace]
+            return columns[atom]
+
         for p in self.properties:
-            if not self._trace or evaluate_prefix(p.formula, self._trace, beyond=True):
+            if not self._trace or evaluate_prefix(p.formula, self._trace, beyond=True, column=column):
                 continue
             lo, hi = 1, len(self._trace)  # bad prefixes are closed under extension: binary search
             while lo < hi:
                 mid = (lo + hi) // 2
-                if evaluate_prefix(p.formula, self._trace[:mid], beyond=True):
+                if evaluate_prefix(p.formula, self._trace[:mid], beyond=True,
+                                   column=lambda atom, mid=mid: column(atom)[:mid]):
                     lo = mid + 1
                 else:
                     hi = mid

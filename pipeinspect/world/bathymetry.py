@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,6 +28,11 @@ class Bathymetry:
             if not path.is_absolute() and base_dir is not None:
                 path = base_dir / path
             self._grid = _load_grid(path)
+            # The vehicle asks for one point per step: as lists, a point costs microseconds, not
+            # the interpolator's per-call array set-up (~50x more).
+            self._north: list[float] = self._grid.grid[0].tolist()
+            self._east: list[float] = self._grid.grid[1].tolist()
+            self._depths: list[list[float]] = np.asarray(self._grid.values, dtype=float).tolist()
 
     def depth(self, north: ArrayLike, east: ArrayLike) -> NDArray[np.float64]:
         n = np.asarray(north, dtype=float)
@@ -44,10 +50,25 @@ class Bathymetry:
         return np.broadcast_to(s.depth + s.slope_north * n + s.slope_east * e, np.broadcast(n, e).shape).astype(float)
 
     def depth_at(self, north: float, east: float) -> float:
+        """:meth:`depth` at one point, as a float: on a grid the interpolator's bilinear
+        arithmetic (the same weights, in the same order, bit for bit), the edge value outside."""
         if self._grid is None:
             s = self.spec
             return s.depth + s.slope_north * north + s.slope_east * east
-        return float(self.depth(north, east).reshape(()))
+        ns, es, rows = self._north, self._east, self._depths
+        n = min(max(float(north), ns[0]), ns[-1])
+        e = min(max(float(east), es[0]), es[-1])
+        i, j = _cell(ns, n), _cell(es, e)
+        y0 = (n - ns[i]) / (ns[i + 1] - ns[i])
+        y1 = (e - es[j]) / (es[j + 1] - es[j])
+        r0, r1 = rows[i], rows[i + 1]
+        return r0[j] * (1 - y0) * (1 - y1) + r0[j + 1] * (1 - y0) * y1 + r1[j] * y0 * (1 - y1) + r1[j + 1] * y0 * y1
+
+
+def _cell(grid: list[float], x: float) -> int:
+    """The grid interval holding ``x`` (the last one for ``x`` on the last node)."""
+    i = bisect.bisect_right(grid, x) - 1
+    return 0 if i < 0 else min(i, len(grid) - 2)
 
 
 def _load_grid(path: Path) -> RegularGridInterpolator:
