@@ -16,7 +16,7 @@ became bad. A snapshot maps ``node.active``/``node.status`` and variable names t
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import py_trees
@@ -80,13 +80,16 @@ class Monitor:
             lo, hi = 1, len(self._trace)  # bad prefixes are closed under extension: binary search
             while lo < hi:
                 mid = (lo + hi) // 2
-                if evaluate_prefix(p.formula, self._trace[:mid], beyond=True,
-                                   column=lambda atom, mid=mid: column(atom)[:mid]):
+                if evaluate_prefix(p.formula, self._trace[:mid], beyond=True, column=_prefix_of(column, mid)):
                     lo = mid + 1
                 else:
                     hi = mid
             out.append(Violation(p.name, p.text, lo - 1))
         return out
+
+
+def _prefix_of(column: Callable[[Atom], list[bool]], n: int) -> Callable[[Atom], list[bool]]:
+    return lambda atom: column(atom)[:n]
 
 
 class TickRecorder(py_trees.visitors.VisitorBase):
