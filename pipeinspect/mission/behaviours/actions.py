@@ -606,7 +606,9 @@ class InspectSegments(ManeuverLeaf):
     leaves the footprint or lies under sand) says where the pipe is relative to the vehicle:
     its cross-track offset from the route, filtered, shifts the rest of the route
     (re-commanded at most every ``REISSUE_PERIOD``, ``REISSUE_URGENT`` when it is large), and each sighting is stored as a
-    corrected pipe position. First, when wanted, a GPS pop-up on the route's approach
+    corrected pipe position. When the first correction is large and comes within the route's
+    first metres, those metres lay beside the pipe, out of the camera's view: the pass starts
+    again, once, on the corrected line. First, when wanted, a GPS pop-up on the route's approach
     (:class:`NavigationFix`) corrects the stored positions and the route is planned again. RUNNING (``status`` = m_inspect) while the path runs; SUCCESS
     with ``phase`` = end when it is done. Reads ``inspection``, ``new_detections``,
     ``tracker``, ``maneuverDone``.
@@ -627,6 +629,8 @@ class InspectSegments(ManeuverLeaf):
     ON_ROUTE = 12.0  # m: farther from the route, the vehicle is still joining it
     CAMERA_FRESH = 4.0  # s: the camera saw the pipe this recently: the side-scan is not needed
     SONAR_LEASH = 3.0  # m: the side-scan moves the route at most this far from where the camera last saw the pipe
+    RESTART_OFFSET = 1.8  # m: a first correction this large, made within RESTART_WITHIN of the route's start, …
+    RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the pipe's first metres: the pass starts again, once
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name, ctx)
@@ -645,6 +649,8 @@ class InspectSegments(ManeuverLeaf):
         self._progress = 0.0  # m along the route flown so far
         self._lead_in = 0.0
         self._pass: InspectionPass | None = None
+        self._corrections = 0
+        self._restarted = False
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -676,22 +682,7 @@ class InspectSegments(ManeuverLeaf):
         if state is None:
             return self.running()
         if self._commanded_at is None or self.failed():
-            # A lead-in along the first leg: the vehicle is aligned with the pipe, at camera
-            # altitude and crabbing into the current by the time it reaches the first end.
-            (an, ae), (bn, be) = waypoints[0], waypoints[1]
-            seg = math.hypot(bn - an, be - ae) or 1.0
-            lead_in = self.LEAD_IN + (dive_distance(self.ctx, state) if state.depth < 2.0 else 0.0)  # after a pop-up
-            if ((state.north - an) * (bn - an) + (state.east - ae) * (be - ae)) / seg > -lead_in:
-                # Coming from beside or beyond the first end, the vehicle turns about at the lead
-                # point: room to settle on the line after the turn, or the pipe's first metres pass unseen.
-                lead_in += self.TURN_ROOM
-            lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
-            self._route = [lead, *waypoints]
-            self._lead_in, self._progress = lead_in, 0.0
-            if self._pass is None:  # a re-issue after a failure is the same pass
-                self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
-                self.ctx.inspection_passes.append(self._pass)
-            self._issue(state, 0.0)
+            self._start(state, waypoints)
             return self.running()
         self._measure(state)
         if (self._offset is not None and self._seen >= 3 and abs(self._offset) >= self.MIN_SHIFT
@@ -699,6 +690,26 @@ class InspectSegments(ManeuverLeaf):
                                                       else self.REISSUE_PERIOD)):
             self._correct(state)
         return self.running()
+
+    def _start(self, state: VehicleState, waypoints: list[tuple[float, float]]) -> None:
+        """Command the route from its first point (shifted by the correction so far), with a
+        lead-in along the first leg: the vehicle is aligned with the pipe, at camera altitude
+        and crabbing into the current by the time it reaches the first end."""
+        (an, ae), (bn, be) = waypoints[0], waypoints[1]
+        seg = math.hypot(bn - an, be - ae) or 1.0
+        lead_in = self.LEAD_IN + (dive_distance(self.ctx, state) if state.depth < 2.0 else 0.0)  # after a pop-up
+        sn, se = self._shift
+        if ((state.north - an - sn) * (bn - an) + (state.east - ae - se) * (be - ae)) / seg > -lead_in:
+            # Coming from beside or beyond the first end, the vehicle turns about at the lead
+            # point: room to settle on the line after the turn, or the pipe's first metres pass unseen.
+            lead_in += self.TURN_ROOM
+        lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
+        self._route = [lead, *waypoints]
+        self._lead_in, self._progress = lead_in, 0.0
+        if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
+            self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
+            self.ctx.inspection_passes.append(self._pass)
+        self._issue(state, 0.0)
 
     def _issue(self, state: VehicleState, from_arc: float) -> None:
         """Command the route from arc length ``from_arc`` on, shifted by the correction so far."""
@@ -771,7 +782,16 @@ class InspectSegments(ManeuverLeaf):
             dn, de = shift[0] - cam[0], shift[1] - cam[1]
             scale = min(1.0, self.SONAR_LEASH / max(math.hypot(dn, de), 1e-9))
             shift = (cam[0] + scale * dn, cam[1] + scale * de)
+        first = self._corrections == 0
+        self._corrections += 1
         self._shift = shift
+        if (first and not self._restarted and abs(self._offset) >= self.RESTART_OFFSET
+                and self._progress - self._lead_in <= self.RESTART_WITHIN):
+            # The route's first metres lay beside the pipe, out of the camera's view (the
+            # navigation drifted since they were stored): fly them again on the corrected line.
+            self._restarted = True
+            self._start(state, self._route[1:])
+            return
         self._issue(state, self._progress + 3.0)
 
     def terminate(self, new_status: Status) -> None:
