@@ -30,13 +30,15 @@ class NoDetections:
 class InspectionPass:
     """One inspection pass (a FollowPath over a pipe's stored route), as the run accounts it:
     commanded at ``commanded_at``, the lead-in done when the vehicle reached the route's first
-    point (``started_at``), ended at ``ended_at``; ``route`` flown at ``speed`` m/s commanded."""
+    point (``started_at``), ended at ``ended_at``; ``route`` flown at ``speed`` m/s commanded.
+    A pass started again from its first point (``restarts``) begins when it reaches it again."""
 
     commanded_at: float
     route: tuple[tuple[float, float], ...]  # the route's points (local north, east m), lead-in excluded
     speed: float
     started_at: float | None = None
     ended_at: float | None = None
+    restarts: int = 0
 
     @property
     def route_m(self) -> float:

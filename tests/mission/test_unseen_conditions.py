@@ -194,3 +194,20 @@ def test_at_one_percent_drift_the_side_scan_finds_the_pipe_before_the_camera_doe
     opts = RunOptions(seed=5, out=tmp_path, perception="oracle", images=False, progress=False, plots=False)
     m = MissionRun(sc, opts, path.parent).run()
     assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
+
+
+def test_a_pass_that_began_beside_the_pipe_starts_again_on_the_corrected_line(tmp_path: Path) -> None:
+    """drift_10, seed 1: after an hour at 1 % drift the route's first metres lie 4 m beside the
+    pipe, outside the camera's ±2.8 m. The side-scan corrects the route at the pipe's first
+    end, and the vehicle took 19 m more to close onto it: the pipe's first 19 m were never
+    imaged (0.966). Now the pass is flown again from its first point on the corrected line."""
+    from pipeinspect import resources
+    from pipeinspect.config.loader import load_scenario
+
+    path = resources.data_path("scenarios") / "suite" / "drift_10.yaml"
+    sc = load_scenario(path, mission=True)
+    opts = RunOptions(seed=1, out=tmp_path, perception="oracle", images=False, progress=False, plots=False)
+    m = MissionRun(sc, opts, path.parent).run()
+    assert [p["restarts"] for p in m["inspection_passes"]] == [1]
+    assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
+    assert m["outcome"] == "completed"

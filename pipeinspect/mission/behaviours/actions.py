@@ -790,6 +790,9 @@ class InspectSegments(ManeuverLeaf):
             # The route's first metres lay beside the pipe, out of the camera's view (the
             # navigation drifted since they were stored): fly them again on the corrected line.
             self._restarted = True
+            if self._pass is not None:
+                self._pass.restarts += 1
+                self._pass.started_at = None
             self._start(state, self._route[1:])
             return
         self._issue(state, self._progress + 3.0)
