@@ -629,6 +629,7 @@ class InspectSegments(ManeuverLeaf):
     ON_ROUTE = 12.0  # m: farther from the route, the vehicle is still joining it
     CAMERA_FRESH = 4.0  # s: the camera saw the pipe this recently: the side-scan is not needed
     SONAR_LEASH = 3.0  # m: the side-scan moves the route at most this far from where the camera last saw the pipe
+    LEASH_TURN = math.radians(30.0)  # a route turning more than this since the camera's last sighting frees the side-scan
     RESTART_OFFSET = 1.8  # m: a first correction this large, made within RESTART_WITHIN of the route's start, …
     RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the pipe's first metres: the pass starts again, once
 
@@ -641,6 +642,7 @@ class InspectSegments(ManeuverLeaf):
         self._fixing = False
         self._shift = (0.0, 0.0)
         self._camera_shift: tuple[float, float] | None = None  # the shift of the route on which the camera last saw the pipe
+        self._camera_progress = 0.0  # … and how far along the route it was then
         self._offset: float | None = None
         self._seen = 0
         self._route: list[tuple[float, float]] = []
@@ -744,6 +746,7 @@ class InspectSegments(ManeuverLeaf):
             seen.append((state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs, 1.0))
             self._camera_at = self.now()
             self._camera_shift = self._shift
+            self._camera_progress = self._progress
         self.ctx.camera_sightings.clear()
         # The side-scan fills in where the camera does not see the pipe (it left the footprint,
         # or is under sand). Its false alarms must not pull the route: only detections close to
@@ -754,7 +757,7 @@ class InspectSegments(ManeuverLeaf):
             expected = self._offset or 0.0
             # (Before the camera has seen the pipe at all, the route may lie metres off it — the
             # navigation drifted since the positions were stored — and the side-scan alone finds it.)
-            cam = self._camera_shift
+            cam = self._leash()
             confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
             for d in self.get(keys.DETECTIONS) or []:
                 _, cross, dist = _project(route, (d.north, d.east))
@@ -770,12 +773,23 @@ class InspectSegments(ManeuverLeaf):
             if tracker is not None:
                 tracker.store_corrected(self.now(), n, e, self.ctx.frame.latlon(n, e), score)
 
+    def _leash(self) -> tuple[float, float] | None:
+        """The shift the side-scan is leashed to: the camera's last confirmed one, while the route
+        has run straight since. Past a bend the leash is off: the next leg's positions were
+        stored at another time, off by another navigation error, and only the side-scan can
+        find that leg again (as before the camera's first sighting)."""
+        if self._camera_shift is None:
+            return None
+        if _turn(self._route, self._camera_progress, self._progress) > self.LEASH_TURN:
+            return None
+        return self._camera_shift
+
     def _correct(self, state: VehicleState) -> None:
         assert self._offset is not None
         route = [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
         normal = _normal_at(route, self._progress)
         shift = (self._shift[0] + self._offset * normal[0], self._shift[1] + self._offset * normal[1])
-        cam = self._camera_shift
+        cam = self._leash()
         if cam is not None and self.now() - self._camera_at > self.CAMERA_FRESH:
             # The side-scan alone moved it: no farther than SONAR_LEASH from where the camera
             # last saw the pipe, however many corrections the side-scan makes in a row.
@@ -906,6 +920,18 @@ def _normal_at(route: Sequence[tuple[float, float]], arc: float) -> tuple[float,
             break
         arc0 += seg
     return (-ue, un)
+
+
+def _turn(route: Sequence[tuple[float, float]], arc0: float, arc1: float, chord: float = 15.0) -> float:
+    """How far the route's direction turned between arc lengths ``arc0`` and ``arc1`` (rad,
+    0…π): the direction of the ``chord`` metres after ``arc0`` against that of the ``chord``
+    metres before ``arc1`` (chords, not segments: 10 m segments of stored positions wobble)."""
+    if arc1 - arc0 < 2.0 * chord:
+        return 0.0
+    (an, ae), (bn, be) = _remaining(route, arc0)[0], _remaining(route, arc0 + chord)[0]
+    (cn, ce), (dn, de) = _remaining(route, arc1 - chord)[0], _remaining(route, arc1)[0]
+    h0, h1 = math.atan2(be - ae, bn - an), math.atan2(de - ce, dn - cn)
+    return abs((h1 - h0 + math.pi) % (2.0 * math.pi) - math.pi)
 
 
 def _remaining(route: Sequence[tuple[float, float]], arc: float) -> list[tuple[float, float]]:
