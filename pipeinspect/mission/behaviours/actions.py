@@ -629,9 +629,13 @@ class InspectSegments(ManeuverLeaf):
     ON_ROUTE = 12.0  # m: farther from the route, the vehicle is still joining it
     CAMERA_FRESH = 4.0  # s: the camera saw the pipe this recently: the side-scan is not needed
     SONAR_LEASH = 3.0  # m: the side-scan moves the route at most this far from where the camera last saw the pipe
-    LEASH_TURN = math.radians(30.0)  # a route turning more than this since the camera's last sighting frees the side-scan
-    RESTART_OFFSET = 1.8  # m: a first correction this large, made within RESTART_WITHIN of the route's start, …
-    RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the pipe's first metres: the pass starts again, once
+    NADIR_GROUND = 1.5  # m: side-scan returns closer to the track than this are not measured (the camera sees them)
+    ABEAM_BEHIND, ABEAM_AHEAD = 30.0, 15.0  # m of route behind / ahead of the vehicle a sighting is measured against
+    LEASH_TURN = math.radians(30.0)  # a route turning more than this is a bend: past it, the side-scan is free again
+    BEND_CONFIRM = 20.0  # m past a bend before a camera sighting confirms the new leg's line
+    RESTART_OFFSET = 1.8  # m: a leg's first correction this large, made within RESTART_WITHIN of its start, …
+    RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the leg's first metres: fly them again
+    MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name, ctx)
@@ -651,8 +655,9 @@ class InspectSegments(ManeuverLeaf):
         self._progress = 0.0  # m along the route flown so far
         self._lead_in = 0.0
         self._pass: InspectionPass | None = None
-        self._corrections = 0
-        self._restarted = False
+        self._restarted: list[tuple[float, float]] = []  # the (unshifted) leg starts flown again
+        self._leg_starts: list[float] = [0.0]
+        self._corrected_at = -math.inf
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -708,6 +713,9 @@ class InspectSegments(ManeuverLeaf):
         lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
         self._route = [lead, *waypoints]
         self._lead_in, self._progress = lead_in, 0.0
+        self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
+        self._corrected_at = -math.inf
+        self._camera_progress = 0.0
         if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
             self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
             self.ctx.inspection_passes.append(self._pass)
@@ -742,6 +750,10 @@ class InspectSegments(ManeuverLeaf):
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         cs, sn = math.cos(state.psi), math.sin(state.psi)
         seen: list[tuple[float, float, float]] = []
+        # What the sensors see lies abeam of the vehicle (the side-scan's a little behind): near
+        # a bend, the other leg's returns are within the gate of the other leg of the route,
+        # and measured against it they said "on the line" while the vehicle flew metres off.
+        window = (self._progress - self.ABEAM_BEHIND, self._progress + self.ABEAM_AHEAD)
         for s in self.ctx.camera_sightings:
             seen.append((state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs, 1.0))
             self._camera_at = self.now()
@@ -760,12 +772,14 @@ class InspectSegments(ManeuverLeaf):
             cam = self._leash()
             confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
             for d in self.get(keys.DETECTIONS) or []:
-                _, cross, dist = _project(route, (d.north, d.east))
+                if d.ground_range < self.NADIR_GROUND:
+                    continue  # slant ≈ altitude: a small range error moves the position metres, to the track itself
+                _, cross, dist = _project(route, (d.north, d.east), *window)
                 if (dist <= self.SONAR_GATE and abs(cross - expected) <= self.SONAR_AGREE
                         and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH)):
                     seen.append((d.north, d.east, d.score))
         for n, e, score in seen:
-            _, cross, dist = _project(route, (n, e))
+            _, cross, dist = _project(route, (n, e), *window)
             if dist > self.SONAR_GATE:
                 continue
             self._offset = cross if self._offset is None else (1 - self.GAIN) * self._offset + self.GAIN * cross
@@ -777,10 +791,11 @@ class InspectSegments(ManeuverLeaf):
         """The shift the side-scan is leashed to: the camera's last confirmed one, while the route
         has run straight since. Past a bend the leash is off: the next leg's positions were
         stored at another time, off by another navigation error, and only the side-scan can
-        find that leg again (as before the camera's first sighting)."""
+        find that leg again (as before the camera's first sighting). A sighting in the bend
+        itself (within BEND_CONFIRM after it) confirms neither leg."""
         if self._camera_shift is None:
             return None
-        if _turn(self._route, self._camera_progress, self._progress) > self.LEASH_TURN:
+        if any(self._camera_progress - self.BEND_CONFIRM <= b <= self._progress for b in self._leg_starts[1:]):
             return None
         return self._camera_shift
 
@@ -796,19 +811,23 @@ class InspectSegments(ManeuverLeaf):
             dn, de = shift[0] - cam[0], shift[1] - cam[1]
             scale = min(1.0, self.SONAR_LEASH / max(math.hypot(dn, de), 1e-9))
             shift = (cam[0] + scale * dn, cam[1] + scale * de)
-        first = self._corrections == 0
-        self._corrections += 1
         self._shift = shift
-        if (first and not self._restarted and abs(self._offset) >= self.RESTART_OFFSET
-                and self._progress - self._lead_in <= self.RESTART_WITHIN):
-            # The route's first metres lay beside the pipe, out of the camera's view (the
-            # navigation drifted since they were stored): fly them again on the corrected line.
-            self._restarted = True
-            if self._pass is not None:
+        leg = max(a for a in self._leg_starts if a <= max(self._progress, self._lead_in))
+        first_on_leg, self._corrected_at = self._corrected_at < leg, self._progress
+        if first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and self._progress - leg <= self.RESTART_WITHIN:
+            start = _remaining(self._route, leg)[0]
+            if self._pass is not None and self._pass.restarts < self.MAX_RESTARTS and not any(
+                    math.dist(start, done) < self.RESTART_WITHIN for done in self._restarted):
+                # The leg's first metres lay beside the pipe, out of the camera's view (the
+                # navigation drifted since they were stored; after a bend, by another error than
+                # the last leg's): fly them again on the corrected line.
+                self._restarted.append(start)
                 self._pass.restarts += 1
-                self._pass.started_at = None
-            self._start(state, self._route[1:])
-            return
+                if leg <= self._lead_in:
+                    self._pass.started_at = None
+                self._camera_shift = None  # the camera confirmed another leg
+                self._start(state, _remaining(self._route, leg))
+                return
         self._issue(state, self._progress + 3.0)
 
     def terminate(self, new_status: Status) -> None:
@@ -920,6 +939,28 @@ def _normal_at(route: Sequence[tuple[float, float]], arc: float) -> tuple[float,
             break
         arc0 += seg
     return (-ue, un)
+
+
+def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chord: float = 15.0) -> list[float]:
+    """Arc lengths past ``after`` of the route's bends: the vertex turning most in each run of
+    vertices whose ``chord`` before and after differ by more than ``turn`` (rad)."""
+    arcs, arc = [], 0.0
+    for a, b in zip(route, route[1:], strict=False):
+        arc += math.dist(a, b)
+        arcs.append(arc)
+    out: list[tuple[float, float]] = []  # (arc, turn)
+    for a in arcs[:-1]:
+        if a <= after + chord:
+            continue
+        t = _turn(route, a - chord, a + chord, chord)
+        if t <= turn:
+            continue
+        if out and a - out[-1][0] <= 2.0 * chord:
+            if t > out[-1][1]:
+                out[-1] = (a, t)
+        else:
+            out.append((a, t))
+    return [a for a, _ in out]
 
 
 def _turn(route: Sequence[tuple[float, float]], arc0: float, arc1: float, chord: float = 15.0) -> float:
