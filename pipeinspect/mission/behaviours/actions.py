@@ -945,8 +945,8 @@ def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chor
     """Arc lengths past ``after`` of the route's bends: the vertex turning most in each run of
     vertices whose ``chord`` before and after differ by more than ``turn`` (rad)."""
     arcs, arc = [], 0.0
-    for a, b in zip(route, route[1:], strict=False):
-        arc += math.dist(a, b)
+    for p, q in zip(route, route[1:], strict=False):
+        arc += math.dist(p, q)
         arcs.append(arc)
     out: list[tuple[float, float]] = []  # (arc, turn)
     for a in arcs[:-1]:
