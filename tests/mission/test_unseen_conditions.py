@@ -211,3 +211,37 @@ def test_a_pass_that_began_beside_the_pipe_starts_again_on_the_corrected_line(tm
     assert [p["restarts"] for p in m["inspection_passes"]] == [1]
     assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
     assert m["outcome"] == "completed"
+
+
+def test_past_a_bend_the_inspection_finds_the_next_leg_with_the_side_scan(tmp_path: Path) -> None:
+    """An 85-degree bend at 0.5 % drift (a random site, not one of the suite's): the leg after the
+    bend was stored with another navigation error than the one before, 2.5-3 m off the route.
+    The side-scan's returns from the other leg (measured against that leg of the route) and from
+    near nadir said "on the line", and the camera's sighting at the bend leashed the side-scan
+    to the old leg's line: the leg's first 49 m went unimaged (0.91). Now those returns are not
+    measured, the leash is off past the bend, and the leg's first metres are flown again."""
+    sc = scenario(
+        origin={"lat": -9.4798, "lon": 165.2058},
+        seabed={"kind": "constant", "depth": 54.9},
+        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [-12.7, 242.2], [290.4, 283.6]], "diameter": 0.62}],
+        survey_area={"north": -103.2, "east": -134.8, "bearing": 7.6, "length": 565.2, "width": 483.0},
+        current={"north": 0.024, "east": 0.203},
+        vehicle={"start": [-162.6, -142.6], "start_heading": 7.6,
+                 "navigation": {"drift_fraction": 0.005, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
+    )
+    m = run(sc, tmp_path, seed=1)
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
+    assert sum(p["restarts"] for p in m["inspection_passes"]) >= 1
+
+
+def test_a_route_bend_is_found_once_at_its_vertex() -> None:
+    from pipeinspect.mission.behaviours.actions import _bends
+
+    leg1 = [(0.0, 10.0 * i) for i in range(31)]  # 300 m east
+    leg2 = [(10.0 * i, 300.0 + 3.0 * i) for i in range(1, 21)]  # then about north: a 73-degree turn
+    wobble = [(n + (0.4 if i % 2 else -0.4), e) for i, (n, e) in enumerate(leg1)]  # stored positions wobble
+    assert _bends(wobble + leg2, 0.0, math.radians(30.0)) == [pytest.approx(300.0, abs=1.0)]
+    assert _bends(wobble, 0.0, math.radians(30.0)) == []
+    assert _bends(wobble + leg2, 310.0, math.radians(30.0)) == []  # only past ``after``
