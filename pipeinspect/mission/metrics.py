@@ -45,9 +45,10 @@ class ImagedPipe:
             self.bins.setdefault(name, set()).update(np.floor(arr / BIN).astype(int).tolist())
 
     def pipe_length(self, pipe: PipelineModel) -> float:
-        """Imaged length of one pipe, counting only its exposed parts."""
+        """Imaged length of one pipe, counting only its exposed parts (at most its exposed
+        length: a bin counts by its centre, so a buried stretch's edges can leave part of a bin over)."""
         idx = self.exposed_bins(pipe)
-        return float(idx.size * BIN)
+        return min(float(idx.size * BIN), pipe.exposed_length())
 
     def exposed_bins(self, pipe: PipelineModel) -> np.ndarray:
         idx = np.array(sorted(self.bins.get(pipe.name, set())), dtype=int)

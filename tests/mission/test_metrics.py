@@ -209,3 +209,20 @@ def test_inspection_passes_against_the_straight_line() -> None:
     assert inspection_passes(passes[1:2], current=(0.0, 0.9))["inspection_with_current_s"] is None
     none = inspection_passes([])
     assert none["inspection_pass_s"] is None and none["inspection_pass_ratio"] is None
+
+
+def test_imaged_fraction_never_exceeds_one_at_a_buried_stretchs_edges() -> None:
+    """Bins count by their centres: a burial from 200.9 m to 222.1 m hides 21.0 m of bins but
+    21.2 m of pipe, and a fully imaged pipe came out at 1.0004 of its exposed length."""
+    from pipeinspect.config.scenario import Pipeline
+    from pipeinspect.geo import LocalFrame
+    from pipeinspect.mission.metrics import BIN, ImagedPipe
+    from pipeinspect.world.pipeline import PipelineModel
+
+    spec = Pipeline(name="p", points=[[0.0, 0.0], [0.0, 548.0]],
+                    buried=[{"start": 200.9, "end": 222.1, "burial": 1.0}])
+    pipe = PipelineModel(spec, LocalFrame(41.185, -8.7062))
+    imaged = ImagedPipe()
+    imaged.add("p", np.arange(0.0, 548.0, BIN / 2))
+    assert imaged.pipe_length(pipe) == pytest.approx(pipe.exposed_length())
+    assert imaged.pipe_length(pipe) <= pipe.exposed_length()
