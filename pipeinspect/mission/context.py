@@ -39,6 +39,7 @@ class InspectionPass:
     started_at: float | None = None
     ended_at: float | None = None
     restarts: int = 0
+    weaves: int = 0  # camera sweeps across the route where the pipe was lost from view
 
     @property
     def route_m(self) -> float:

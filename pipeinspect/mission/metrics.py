@@ -261,6 +261,7 @@ def inspection_passes(passes: Sequence[Any], current: tuple[float, float] = (0.0
             "lead_in_s": round(p.started_at - p.commanded_at, 1) if p.started_at is not None else None,
             "pass_s": round(p.ended_at - p.started_at, 1) if flown else None,
             "restarts": p.restarts,
+            "weaves": p.weaves,
         })
     done = [r for r in rows if r["pass_s"] is not None]
 

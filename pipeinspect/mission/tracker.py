@@ -675,6 +675,11 @@ class PipeTracker:
         self.positions.append(StoredPosition(t, north, east, latlon[0], latlon[1], score, self.pass_index + 1, True,
                                              inspected=True))
 
+    def pipe_positions(self) -> list[tuple[float, float]]:
+        """The current pipe's fresh positions (navigation frame), in time order: what its route is made of."""
+        return [(p.north, p.east) for p in sorted(self.positions, key=lambda p: p.t)
+                if p.fresh and p.pass_index >= self.pipe_first_pass]
+
     def inspection_waypoints(self, spacing: float, start: tuple[float, float] | None = None) -> list[tuple[float, float]]:
         """Waypoints along the whole pipe, about ``spacing`` apart, from the end nearest ``start``.
 
@@ -683,9 +688,7 @@ class PipeTracker:
         stored out of order by a search all fall into place), stray clusters off the chain's
         line dropped, then thinned to ``spacing``.
         """
-        fresh = [(p.north, p.east) for p in sorted(self.positions, key=lambda p: p.t)
-                 if p.fresh and p.pass_index >= self.pipe_first_pass]
-        out = _chain(fresh, spacing)
+        out = _chain(self.pipe_positions(), spacing)
         self.routes[self.pipe_first_pass] = out
         if start is not None and len(out) > 1 and math.dist(out[-1], start) < math.dist(out[0], start):
             out.reverse()

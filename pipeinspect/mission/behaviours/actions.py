@@ -12,6 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
+import numpy as np
 from py_trees.common import Status
 
 from pipeinspect.guidance.maneuvers import (
@@ -636,6 +637,12 @@ class InspectSegments(ManeuverLeaf):
     RESTART_OFFSET = 1.8  # m: a leg's first correction this large, made within RESTART_WITHIN of its start, …
     RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the leg's first metres: fly them again
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
+    WEAVE_AFTER = 20.0  # m flown without a camera sighting (and no side-scan line) before the camera sweeps across
+    WEAVE_AMPLITUDE = 4.0  # m each side of the route: with the ±2.4 m footprint, a pipe up to ~6 m off is seen
+    WEAVE_WAVELENGTH = 48.0  # m along the route per sweep cycle
+    WEAVE_SPACING = 8.0  # m between the weave's points
+    WEAVE_LENGTH = 96.0  # m of route per weave (two cycles), then WEAVE_AFTER straight
+    SUPPORT_STEP, SUPPORT_RADIUS = 5.0, 8.0  # m: a route point with a stored position this close is where the pipe shows
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name, ctx)
@@ -658,6 +665,9 @@ class InspectSegments(ManeuverLeaf):
         self._restarted: list[tuple[float, float]] = []  # the (unshifted) leg starts flown again
         self._leg_starts: list[float] = [0.0]
         self._corrected_at = -math.inf
+        self._weave_end: float | None = None  # arc where the weave being flown ends
+        self._support: list[bool] | None = None  # per SUPPORT_STEP of route: stored positions near it
+        self._straight_from = 0.0  # arc where the last weave ended
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -691,12 +701,62 @@ class InspectSegments(ManeuverLeaf):
         if self._commanded_at is None or self.failed():
             self._start(state, waypoints)
             return self.running()
+        seen_before = self._camera_at
         self._measure(state)
-        if (self._offset is not None and self._seen >= 3 and abs(self._offset) >= self.MIN_SHIFT
+        if self._weave_end is not None and self._camera_at > seen_before:
+            # The weave found the pipe again: back onto the line it showed (or the route, if on it).
+            if self._offset is not None and abs(self._offset) >= self.MIN_SHIFT:
+                self._correct(state)
+            else:
+                self._issue(state, self._progress + 3.0)
+        elif (self._offset is not None and self._seen >= 3 and abs(self._offset) >= self.MIN_SHIFT
                 and self.now() - self._last_issue >= (self.REISSUE_URGENT if abs(self._offset) >= self.URGENT_OFFSET
                                                       else self.REISSUE_PERIOD)):
             self._correct(state)
+        elif self._weave_end is None and self._blind() >= self.WEAVE_AFTER:
+            self._weave(state)
+        elif self._weave_end is not None and self._progress >= self._weave_end:
+            self._weave_end, self._straight_from = None, self._progress  # a stretch straight again, then another weave
         return self.running()
+
+    def _blind(self) -> float:
+        """Metres of the route flown, past the lead-in, since the camera last saw the pipe (or since the
+        last weave; none before the camera's first sighting of the pass: until then the side-scan
+        finds the line), counting only where side-scan positions were stored (the pipe shows there)."""
+        if self._camera_shift is None or self._progress < self._lead_in:
+            return 0.0
+        since = max(self._camera_progress, self._straight_from, self._lead_in)
+        if self._support is None:
+            return self._progress - since
+        step = self.SUPPORT_STEP  # only where the pipe is expected to show: a buried stretch is no loss of sight
+        return step * sum(self._support[int(since // step) + 1:int(self._progress // step) + 1])
+
+    def _weave(self, state: VehicleState) -> None:
+        """Sweep the camera across the route (±WEAVE_AMPLITUDE): the pipe left the camera's view and
+        the side-scan gives no line for it (near nadir, or the detector misses it there). SUCCESS of
+        the search is a camera sighting; a buried stretch costs a few per cent more path."""
+        route = [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
+        total = _length(route)
+        a0 = self._progress + 3.0
+        length = min(self.WEAVE_LENGTH, total - a0 - self.WEAVE_SPACING)
+        if length < 2.0 * self.WEAVE_SPACING:
+            self._straight_from = self._progress  # too close to the end to sweep
+            return
+        pts = []
+        for i in range(int(length // self.WEAVE_SPACING) + 1):
+            s = i * self.WEAVE_SPACING
+            (n, e), (rn, re) = _remaining(route, a0 + s)[0], _normal_at(route, a0 + s)
+            w = self.WEAVE_AMPLITUDE * math.sin(2.0 * math.pi * s / self.WEAVE_WAVELENGTH)
+            pts.append((n + w * rn, e + w * re))
+        pts += _remaining(route, a0 + length + self.WEAVE_SPACING)
+        p = self.ctx.params
+        self.ctx.camera_on = True
+        self.command(follow_path(self.ctx, pts, p.inspection_altitude, ZUnits.ALTITUDE, p.inspection_speed))
+        self._last_issue = self.now()
+        self._offset, self._seen = None, 0
+        self._weave_end = a0 + length
+        if self._pass is not None:
+            self._pass.weaves += 1
 
     def _start(self, state: VehicleState, waypoints: list[tuple[float, float]]) -> None:
         """Command the route from its first point (shifted by the correction so far), with a
@@ -714,8 +774,11 @@ class InspectSegments(ManeuverLeaf):
         self._route = [lead, *waypoints]
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
+        tracker: PipeTracker | None = self.get(keys.TRACKER)
+        self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
+                                 self.SUPPORT_STEP, self.SUPPORT_RADIUS)
         self._corrected_at = -math.inf
-        self._camera_progress = 0.0
+        self._camera_progress = self._straight_from = 0.0
         if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
             self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
             self.ctx.inspection_passes.append(self._pass)
@@ -731,6 +794,7 @@ class InspectSegments(ManeuverLeaf):
         self.command(follow_path(self.ctx, pts, p.inspection_altitude, ZUnits.ALTITUDE, p.inspection_speed))
         self._last_issue = self.now()
         self._offset, self._seen = None, 0
+        self._weave_end = None
 
     def _measure(self, state: VehicleState) -> None:
         """Fold the new camera sightings and nearby sonar detections into the filtered offset —
@@ -924,6 +988,23 @@ def _project(route: Sequence[tuple[float, float]], p: tuple[float, float],
             best = (arc0 + t, -rn * ue + re * un, dist)
         arc0 += seg
     return best
+
+
+def _support(route: Sequence[tuple[float, float]], positions: Sequence[tuple[float, float]] | None,
+             step: float, radius: float) -> list[bool] | None:
+    """Per ``step`` metres of ``route``: is a position within ``radius``? (None without positions.)"""
+    if not positions:
+        return None
+    pts = np.asarray(positions, dtype=float)
+    out = []
+    for k in range(int(_length(route) // step) + 1):
+        n, e = _remaining(route, k * step)[0]
+        out.append(bool(np.min(np.hypot(pts[:, 0] - n, pts[:, 1] - e)) <= radius))
+    return out
+
+
+def _length(route: Sequence[tuple[float, float]]) -> float:
+    return sum(math.dist(a, b) for a, b in zip(route, route[1:], strict=False))
 
 
 def _normal_at(route: Sequence[tuple[float, float]], arc: float) -> tuple[float, float]:
