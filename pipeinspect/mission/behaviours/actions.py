@@ -721,9 +721,8 @@ class InspectSegments(ManeuverLeaf):
 
     def _blind(self) -> float:
         """Metres of the route flown, past the lead-in, since the camera last saw the pipe (or since the
-        last weave; none before the camera's first sighting of the pass: until then the side-scan
-        finds the line), counting only where side-scan positions were stored (the pipe shows there)."""
-        if self._camera_shift is None or self._progress < self._lead_in:
+        last weave), counting only where side-scan positions were stored (the pipe shows there)."""
+        if self._progress < self._lead_in:
             return 0.0
         since = max(self._camera_progress, self._straight_from, self._lead_in)
         if self._support is None:
