@@ -221,7 +221,7 @@ def test_past_a_bend_the_inspection_finds_the_next_leg_with_the_side_scan(tmp_pa
     to the old leg's line: the leg's first 49 m went unimaged (0.91). Now those returns are not
     measured, the leash is off past the bend, and the leg's first metres are flown again."""
     sc = scenario(
-        origin={"lat": -9.4798, "lon": 165.2058},
+        origin={"lat": -9.47976175310658, "lon": 165.20577418477518},
         seabed={"kind": "constant", "depth": 54.9},
         pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [-12.7, 242.2], [290.4, 283.6]], "diameter": 0.62}],
         survey_area={"north": -103.2, "east": -134.8, "bearing": 7.6, "length": 565.2, "width": 483.0},
@@ -245,3 +245,28 @@ def test_a_route_bend_is_found_once_at_its_vertex() -> None:
     assert _bends(wobble + leg2, 0.0, math.radians(30.0)) == [pytest.approx(300.0, abs=1.0)]
     assert _bends(wobble, 0.0, math.radians(30.0)) == []
     assert _bends(wobble + leg2, 310.0, math.radians(30.0)) == []  # only past ``after``
+
+
+@pytest.mark.slow  # detector in the loop over a whole mission: about a minute of CPU
+def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp_path: Path) -> None:
+    """A random three-leg site at 0.8 % drift, detector in the loop: the route's first leg lay
+    4.3-4.7 m beside the pipe, outside the camera's view, and the detector saw nothing that
+    close to the track (near nadir): 158 m of pipe went unimaged (0.75). The pass now sweeps the
+    camera across the route where it lost sight of the pipe on a stretch the side-scan had
+    stored positions for, and finds it."""
+    sc = scenario(
+        origin={"lat": -1.0143741921220197, "lon": -59.60574010260869},
+        seabed={"kind": "constant", "depth": 52.1},
+        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [126.3, 134.7], [430.5, 158.6], [693.1, 282.0]],
+                    "diameter": 0.98}],
+        survey_area={"north": 272.7, "east": -392.1, "bearing": 49.4, "length": 905.4, "width": 582.3},
+        current={"north": 0.062, "east": 0.016},
+        vehicle={"start": [233.6, -437.7], "start_heading": 49.4,
+                 "navigation": {"drift_fraction": 0.008, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
+    )
+    opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
+    m = MissionRun(sc, opts).run()
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
+    assert sum(p["weaves"] for p in m["inspection_passes"]) >= 1
