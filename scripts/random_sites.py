@@ -40,10 +40,11 @@ MARGIN = 120.0  # m of survey area around the pipe
 
 def site(k: int, profile: Profile) -> dict[str, Any]:
     rng = np.random.default_rng(profile.seed_base + k)
+    legs = int(rng.integers(1, 4))
     heading = math.radians(rng.uniform(0.0, 360.0))
     point = np.zeros(2)
     points = [point.copy()]
-    for leg in range(int(rng.integers(1, 4))):
+    for leg in range(legs):
         if leg:
             heading += math.radians(float(rng.choice([-1.0, 1.0])) * rng.uniform(*profile.bend_deg))
         point = point + rng.uniform(*profile.leg_m) * np.array([math.cos(heading), math.sin(heading)])
