@@ -56,7 +56,9 @@ def test_failing_and_hanging_runs_are_recorded_and_the_campaign_goes_on(tmp_path
 
 
 def test_interrupt_then_same_command_resumes(tmp_path: Path) -> None:
-    spec = write_spec(tmp_path)
+    # Run 3 hangs for as long as the test may wait: with the spec's 60 s wall limit, a loaded
+    # machine once let the hang time out before the interrupt came, and the campaign finished.
+    spec = write_spec(tmp_path, run_timeout_s=900.0)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "pipeinspect", "campaign", str(spec), "--runs", "4", "--workers", "1",
            "--out", str(out), "--quiet"]
