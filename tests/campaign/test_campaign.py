@@ -55,15 +55,20 @@ def test_failing_and_hanging_runs_are_recorded_and_the_campaign_goes_on(tmp_path
     assert "run 1 (error)" in report and rows[1]["reproduce"] in report
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupt_then_same_command_resumes(tmp_path: Path) -> None:
-    # Run 3 hangs for as long as the test may wait: with the spec's 60 s wall limit, a loaded
-    # machine once let the hang time out before the interrupt came, and the campaign finished.
-    spec = write_spec(tmp_path, run_timeout_s=900.0)
+    spec = write_spec(tmp_path)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "pipeinspect", "campaign", str(spec), "--runs", "4", "--workers", "1",
            "--out", str(out), "--quiet"]
     env = {**os.environ, INJECT_ENV: "3:hang"}  # run 3 hangs: the interrupt surely comes mid-campaign
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    # Ctrl-C as at a terminal: a test run started as a background job (`make test &`) hands its
+    # children SIGINT ignored, and the campaign then never saw the interrupt.
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            preexec_fn=_default_sigint)
     deadline = time.monotonic() + 600  # a hang guard only: on a loaded machine three runs took over 60 s
     while len(read_results(out / "results.csv")) < 3 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
