@@ -607,9 +607,11 @@ class InspectSegments(ManeuverLeaf):
     leaves the footprint or lies under sand) says where the pipe is relative to the vehicle:
     its cross-track offset from the route, filtered, shifts the rest of the route
     (re-commanded at most every ``REISSUE_PERIOD``, ``REISSUE_URGENT`` when it is large), and each sighting is stored as a
-    corrected pipe position. When the first correction is large and comes within the route's
-    first metres, those metres lay beside the pipe, out of the camera's view: the pass starts
-    again, once, on the corrected line. First, when wanted, a GPS pop-up on the route's approach
+    corrected pipe position. When a leg's first correction is large and comes within its first
+    metres (at the route's start or past a bend), those metres lay beside the pipe, out of the
+    camera's view: the leg is flown again from its start on the corrected line (at most
+    MAX_RESTARTS a pass). Where the camera lost the pipe on ground the side-scan had mapped and
+    no side-scan line comes, the pass sweeps the camera across the route. First, when wanted, a GPS pop-up on the route's approach
     (:class:`NavigationFix`) corrects the stored positions and the route is planned again. RUNNING (``status`` = m_inspect) while the path runs; SUCCESS
     with ``phase`` = end when it is done. Reads ``inspection``, ``new_detections``,
     ``tracker``, ``maneuverDone``.
@@ -734,7 +736,7 @@ class InspectSegments(ManeuverLeaf):
         """Sweep the camera across the route (±WEAVE_AMPLITUDE): the pipe left the camera's view and
         the side-scan gives no line for it (near nadir, or the detector misses it there). SUCCESS of
         the search is a camera sighting; a buried stretch costs a few per cent more path."""
-        route = [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
+        route = self._shifted_route()
         total = _length(route)
         a0 = self._progress + 3.0
         length = min(self.WEAVE_LENGTH, total - a0 - self.WEAVE_SPACING)
@@ -748,11 +750,7 @@ class InspectSegments(ManeuverLeaf):
             w = self.WEAVE_AMPLITUDE * math.sin(2.0 * math.pi * s / self.WEAVE_WAVELENGTH)
             pts.append((n + w * rn, e + w * re))
         pts += _remaining(route, a0 + length + self.WEAVE_SPACING)
-        p = self.ctx.params
-        self.ctx.camera_on = True
-        self.command(follow_path(self.ctx, pts, p.inspection_altitude, ZUnits.ALTITUDE, p.inspection_speed))
-        self._last_issue = self.now()
-        self._offset, self._seen = None, 0
+        self._follow(pts)
         self._weave_end = a0 + length
         if self._pass is not None:
             self._pass.weaves += 1
@@ -785,21 +783,29 @@ class InspectSegments(ManeuverLeaf):
 
     def _issue(self, state: VehicleState, from_arc: float) -> None:
         """Command the route from arc length ``from_arc`` on, shifted by the correction so far."""
-        p = self.ctx.params
         pts = [(n + self._shift[0], e + self._shift[1]) for n, e in _remaining(self._route, from_arc)]
         if len(pts) < 2:
             pts = [(state.north, state.east), *pts]
+        self._follow(pts)
+        self._weave_end = None
+
+    def _follow(self, pts: list[tuple[float, float]]) -> None:
+        """One FollowPath through ``pts`` at camera altitude, camera on; the filtered offset starts afresh."""
+        p = self.ctx.params
         self.ctx.camera_on = True
         self.command(follow_path(self.ctx, pts, p.inspection_altitude, ZUnits.ALTITUDE, p.inspection_speed))
         self._last_issue = self.now()
         self._offset, self._seen = None, 0
-        self._weave_end = None
+
+    def _shifted_route(self) -> list[tuple[float, float]]:
+        """The route (lead-in included) moved by the correction so far."""
+        return [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
 
     def _measure(self, state: VehicleState) -> None:
         """Fold the new camera sightings and nearby sonar detections into the filtered offset —
         once the vehicle flies the route past its lead-in (its progress along the route only
         moves forward, so a pipe seen from the approach cannot make the route skip ahead)."""
-        route = [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
+        route = self._shifted_route()
         arc, _, dist = _project(route, (state.north, state.east), self._progress - 5.0, self._progress + 30.0)
         if dist > self.ON_ROUTE:
             self.ctx.camera_sightings.clear()
@@ -864,7 +870,7 @@ class InspectSegments(ManeuverLeaf):
 
     def _correct(self, state: VehicleState) -> None:
         assert self._offset is not None
-        route = [(n + self._shift[0], e + self._shift[1]) for n, e in self._route]
+        route = self._shifted_route()
         normal = _normal_at(route, self._progress)
         shift = (self._shift[0] + self._offset * normal[0], self._shift[1] + self._offset * normal[1])
         cam = self._leash()
