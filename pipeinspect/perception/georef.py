@@ -116,7 +116,8 @@ def ground_range(slant: float, altitude: float, pipe_radius: float = 0.0) -> flo
 
 def axis_bearing(
     angle: float, side: Side, slant: float, height: float, sample_size: float, m_per_row: float, psi: float,
-) -> float:
+    yaw_per_row: float = 0.0,
+) -> float | None:
     """A streak's direction in (side sample, waterfall row) coordinates → the pipe's ground bearing.
 
     ``angle`` is radians from the +sample axis (away from the nadir) towards +row (later
@@ -126,11 +127,20 @@ def axis_bearing(
     ``m_per_row`` metres along track.
     Starboard samples run to the right of the heading, port samples to the left. The result
     is radians from north, modulo π (an axis has no direction).
+
+    In a turn (``yaw_per_row`` radians of heading per row, + to starboard) the swath fans out: a
+    point ``g`` m abeam moves ``m_per_row ∓ g·yaw_per_row`` along per row (less on the inside,
+    backwards inside the turning radius). None where that is under a quarter of ``m_per_row``:
+    the footprint all but stands still there and a streak's angle says nothing of the pipe's.
     """
     g = math.sqrt(max(slant * slant - height * height, 0.0))
     stretch = min(slant / g, 5.0) if g > 0.0 else 5.0
-    across = math.cos(angle) * sample_size * stretch * (1.0 if side == "starboard" else -1.0)
-    along = math.sin(angle) * m_per_row
+    sign = 1.0 if side == "starboard" else -1.0
+    across = math.cos(angle) * sample_size * stretch * sign
+    step = m_per_row - sign * g * yaw_per_row
+    if abs(step) < 0.25 * m_per_row:
+        return None
+    along = math.sin(angle) * step
     return (psi + math.atan2(across, along)) % math.pi
 
 
@@ -158,8 +168,10 @@ class Georeferencer:
         state = history.at(t)
         bearing = None
         if box is not None and box.angle is not None and m_per_row is not None and m_per_row > 0.0:
+            n = len(meta.times)
+            dt_row = (float(meta.times[-1]) - float(meta.times[0])) / (n - 1) if n > 1 else 0.0
             bearing = axis_bearing(box.angle, side, slant, state.altitude - pipe_radius,
-                                   meta.range / meta.samples_per_side, m_per_row, state.psi)
+                                   meta.range / meta.samples_per_side, m_per_row, state.psi, state.r * dt_row)
         return self.from_state(slant, side, state, pipe_radius, score, box, meta.first_index + k,
                                pipe_bearing=bearing)
 

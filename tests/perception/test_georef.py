@@ -137,3 +137,60 @@ def test_axis_bearing_and_box_scaling_of_the_angle() -> None:
     b = Box(0.0, 0.0, 10.0, 10.0, 0.9, math.pi / 4).scaled(2.0, 1.0)
     assert b.angle == pytest.approx(math.atan2(1.0, 2.0))
     assert Box(0.0, 0.0, 1.0, 1.0).scaled(2.0, 2.0).angle is None
+
+
+def _streak_in_a_turn(r: float, side: str, pipe_bearing: float, dt: float = 0.1, u: float = 1.5, h: float = 8.0,
+                      sample_size: float = 0.1) -> tuple[float, float, float]:
+    """A vehicle turning at ``r`` rad/s over a straight pipe: the streak's angle in (sample, row)
+    coordinates where the beam meets the pipe, that slant, and the heading there."""
+    sign = 1.0 if side == "starboard" else -1.0
+    radius = u / r if r else math.inf
+    # the pipe passes 20 m abeam of the vehicle at t = 0 (heading north), at pipe_bearing
+    p0 = (0.0, sign * 20.0)
+    d = (math.cos(pipe_bearing), math.sin(pipe_bearing))
+
+    def pose(t: float) -> tuple[float, float, float]:
+        if r == 0.0:
+            return u * t, 0.0, 0.0
+        psi = r * t
+        return radius * math.sin(psi), radius * (1.0 - math.cos(psi)), psi
+
+    def sample(t: float) -> float:
+        n, e, psi = pose(t)
+        beam = (-math.sin(psi) * sign, math.cos(psi) * sign)  # the beam, abeam on that side
+        # n + g·beam = p0 + s·d  →  solve for g
+        det = beam[0] * -d[1] - beam[1] * -d[0]
+        g = ((p0[0] - n) * -d[1] - (p0[1] - e) * -d[0]) / det
+        return math.hypot(g, h) / sample_size
+
+    ds = (sample(dt) - sample(-dt)) / 2.0  # samples per row
+    return math.atan2(1.0, ds), sample(0.0) * sample_size, pose(0.0)[2]
+
+
+@pytest.mark.parametrize("side", ["port", "starboard"])
+@pytest.mark.parametrize("pipe_deg", [30.0, 75.0, 120.0])
+def test_axis_bearing_in_a_turn(side: str, pipe_deg: float) -> None:
+    """A search ring turns at up to 12 deg/s: 20 m abeam the swath moves up to 4 m/s along, against
+    1.5 m/s of the vehicle. Ignoring the turn gave directions tens of degrees off (a re-sighting at
+    a wrong bearing sent the tracking of bend_30 back the way it came)."""
+    from pipeinspect.perception.georef import axis_bearing
+
+    r, dt, u = math.radians(2.0 if side == "starboard" else 6.0), 0.1, 1.5  # inside the turn: 43 m radius
+    angle, slant, psi = _streak_in_a_turn(r, side, math.radians(pipe_deg), dt, u)
+    got = axis_bearing(angle, side, slant, 8.0, 0.1, u * dt, psi, r * dt)  # type: ignore[arg-type]
+    assert got is not None
+    err = (got - math.radians(pipe_deg)) % math.pi
+    assert math.degrees(min(err, math.pi - err)) < 2.0
+    # straight: the same construction, no yaw
+    angle0, slant0, _ = _streak_in_a_turn(0.0, side, math.radians(pipe_deg), dt, u)
+    got0 = axis_bearing(angle0, side, slant0, 8.0, 0.1, u * dt, 0.0)  # type: ignore[arg-type]
+    assert got0 is not None and abs(math.degrees(got0) - pipe_deg) < 1.0
+
+
+def test_axis_bearing_gives_none_where_the_swath_stands_still() -> None:
+    from pipeinspect.perception.georef import axis_bearing
+
+    # starboard, at the turn's centre (g·yaw_per_row = m_per_row): the footprint does not move
+    g = math.sqrt(30.0**2 - 8.0**2)
+    assert axis_bearing(1.0, "starboard", 30.0, 8.0, 0.1, 0.15, 0.0, 0.15 / g) is None
+    assert axis_bearing(1.0, "port", 30.0, 8.0, 0.1, 0.15, 0.0, 0.15 / g) is not None
