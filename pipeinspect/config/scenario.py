@@ -187,17 +187,25 @@ class Vehicle(Strict):
     depth_time_constant: float = Field(default=3.0, gt=0.0, le=1000.0, strict=True)
     # Depth through pitch, as DUNE's LAUV (etc/auv/control.ini: Depth PID Gains 0.6, 0, 0.7;
     # Maximum Pitch Reference 15 deg): the climb rate grows with speed, up to max_vertical_speed.
+    # Damping and the pitch lag are fitted to lauv-simulator-1's depth traces (DUNE f8080c0f7bfc:
+    # dives and climbs at 1.0 and 1.5 m/s, depth RMS 0.46 m; docs/imc.md), not DUNE's gains.
     max_pitch: float = Field(default=15.0, gt=0.0, le=45.0, strict=True, description="pitch reference limit, degrees")
     depth_pitch_gain: float = Field(default=0.6, gt=0.0, le=100.0, strict=True,
                                     description="pitch reference per metre of depth error, rad/m")
-    depth_pitch_damping: float = Field(default=0.7, ge=0.0, le=100.0, strict=True,
+    depth_pitch_damping: float = Field(default=2.0, ge=0.0, le=100.0, strict=True,
                                        description="pitch reference per m/s of vertical speed, rad s/m")
-    pitch_time_constant: float = Field(default=1.0, gt=0.0, le=100.0, strict=True)
-    hull_lift: float = Field(default=1.0, ge=0.0, le=10.0, strict=True,
-                             description="body heave per u*sin(pitch): the hull's lift at an angle "
-                                         "of attack (DUNE VSIM: w=-0.44 m/s at 14 deg, 1.8 m/s)")
+    pitch_time_constant: float = Field(default=6.0, gt=0.0, le=100.0, strict=True)
+    hull_lift: float = Field(default=0.0, ge=0.0, le=10.0, strict=True,
+                             description="extra climb per u*sin(pitch): the hull's lift at an angle "
+                                         "of attack (DUNE's LAUV: none, it climbs along its pitch)")
     battery: Battery = Battery()
     navigation: Navigation = Navigation()
+
+    def climb_rate(self, speed: float) -> float:
+        """Steady climb or dive rate at ``speed`` m/s: along the limited pitch, within
+        ``max_vertical_speed`` (what :class:`~pipeinspect.vehicle.dynamics.LauvDynamics` settles at)."""
+        rate = (1.0 + self.hull_lift) * speed * math.sin(math.radians(self.max_pitch))
+        return max(min(rate, self.max_vertical_speed), 1e-3)
 
     @model_validator(mode="after")
     def _cruise_within_max(self) -> Vehicle:

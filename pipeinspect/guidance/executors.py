@@ -216,16 +216,18 @@ class FollowPathExecutor(PathExecutor):
         return self.cmd
 
 
-POPUP_SURFACE_DEPTH = 0.5  # m: shallower counts as at the surface (the GPS antenna is out)
 POPUP_FIX_TIME = 1.0  # s at the surface until a GPS fix (DUNE's GPS reports at 1 Hz)
-POPUP_Z_TOLERANCE = 1.0  # m: the dive back to z is over within this
+ELEVATOR_RADIUS = 15.0  # m: DUNE's "PopUp -- Elevator Radius" (etc/auv/maneuvers.ini)
+ELEVATOR_TOLERANCE = 0.3  # m: DUNE's Elevate is over this close to its z (c_elevator_tolerance)
 
 
 class PopUpExecutor(PathExecutor):
-    """DUNE's PopUp: transit to the point at z (skipped with FLG_CURR_POS), ascend, at the surface
-    either station-keep within ``radius`` for ``duration`` s (FLG_STATION_KEEP or
-    FLG_WAIT_AT_SURFACE: DUNE sets both when either is given) or just take a GPS fix, then dive
-    back to z where it is; DONE there. ERROR past ``timeout``."""
+    """DUNE's PopUp: transit to the point at z (skipped with FLG_CURR_POS), climb to the surface
+    circling where the climb began (DUNE's Elevate: a loiter of ``ELEVATOR_RADIUS`` at the
+    maneuver's speed, clockwise up, counter-clockwise down), at the surface either station-keep
+    within ``radius`` for ``duration`` s (FLG_STATION_KEEP or FLG_WAIT_AT_SURFACE: DUNE sets both
+    when either is given) or just take a GPS fix, then dive back to z circling where it surfaced;
+    DONE there. ERROR past ``timeout``."""
 
     kind = "popup"
 
@@ -237,18 +239,31 @@ class PopUpExecutor(PathExecutor):
         self.surfaced_at: float | None = None
         self.keep = bool(maneuver.flags & (PopUp.FLG_STATION_KEEP | PopUp.FLG_WAIT_AT_SURFACE))
         self.station: StationKeepingExecutor | None = None
+        self.centre = self.target
 
     def start(self, est: VehicleState) -> None:
         super().start(est)
         if self.popup.flags & PopUp.FLG_CURR_POS:
-            self._ascend()
+            self._ascend(est)
         else:
             self.waypoints = [(est.north, est.east), self.target]
             self._set_z(self.popup.z, self.popup.z_units)
 
-    def _ascend(self) -> None:
+    def _ascend(self, est: VehicleState) -> None:
         self.stage = "ascend"
+        self.centre = (est.north, est.east)
         self._set_z(0.0, ZUnits.DEPTH)
+
+    def _loiter(self, est: VehicleState, clockwise: bool) -> None:
+        """Circle ``centre`` at ``ELEVATOR_RADIUS``: the tangent course, turned towards the circle
+        by the line-of-sight angle of the radial error (from the centre the vehicle first runs out
+        to the circle along its heading)."""
+        dn, de = est.north - self.centre[0], est.east - self.centre[1]
+        sign = 1.0 if clockwise else -1.0
+        bearing = math.atan2(de, dn) if math.hypot(dn, de) > 1e-6 else est.psi - sign * math.pi / 2.0
+        radial = math.atan2(math.hypot(dn, de) - ELEVATOR_RADIUS, LOOKAHEAD)
+        self.cmd.heading = self.course.heading_for(bearing + sign * (math.pi / 2.0 + radial), est)
+        self.cmd.speed = self.popup.speed
 
     def update(self, est: VehicleState) -> VehicleCommand:
         if self.status is not ManeuverStatus.RUNNING:
@@ -262,11 +277,10 @@ class PopUpExecutor(PathExecutor):
             self._follow(est, self.popup.speed)
             if self.status is ManeuverStatus.DONE:  # reached the point: now up
                 self.status = ManeuverStatus.RUNNING
-                self._ascend()
+                self._ascend(est)
         if self.stage == "ascend":
-            # Keep some way on: the LAUV needs speed over its fins to climb.
-            self.cmd.speed = min(self.popup.speed, 1.0)
-            if est.depth <= POPUP_SURFACE_DEPTH:
+            self._loiter(est, clockwise=True)
+            if est.depth <= ELEVATOR_TOLERANCE:
                 self.stage = "surface"
                 self.surfaced_at = est.t
                 if self.keep:
@@ -285,12 +299,13 @@ class PopUpExecutor(PathExecutor):
             if est.t - self.surfaced_at >= wait:
                 self.stage = "descend"
                 self.station = None
-                self.cmd = VehicleCommand(est.psi, min(self.popup.speed, 1.0))
+                self.centre = (est.north, est.east)
+                self.cmd = VehicleCommand(est.psi, self.popup.speed)
                 self._set_z(self.popup.z, self.popup.z_units)
         if self.stage == "descend":
-            self.cmd.speed = min(self.popup.speed, 1.0)
+            self._loiter(est, clockwise=False)
             z_now = est.altitude if self.cmd.z_is_altitude else est.depth
-            if abs(z_now - self.cmd.z) <= POPUP_Z_TOLERANCE or (not self.cmd.z_is_altitude and self.cmd.z <= 0.0):
+            if abs(z_now - self.cmd.z) <= ELEVATOR_TOLERANCE or (not self.cmd.z_is_altitude and self.cmd.z <= 0.0):
                 self.status = ManeuverStatus.DONE
                 self.cmd.speed = 0.0
         return self.cmd

@@ -128,7 +128,7 @@ def popup_seconds(scenario: Scenario, depth: float) -> float:
     """A GPS pop-up from tracking altitude: up to the surface, ``popup_duration`` there (the dive
     back ends the maneuver too, see :func:`inspection_seconds`)."""
     p, v = scenario.mission, scenario.vehicle
-    return max(depth - p.tracking_altitude, 0.0) / v.max_vertical_speed + p.popup_duration
+    return max(depth - p.tracking_altitude, 0.0) / v.climb_rate(v.cruise_speed) + p.popup_duration
 
 
 def inspection_seconds(scenario: Scenario, length: float, depth: float, travelled: float) -> float:
@@ -142,7 +142,7 @@ def inspection_seconds(scenario: Scenario, length: float, depth: float, travelle
     p, v = scenario.mission, scenario.vehicle
     t = (InspectSegments.LEAD_IN + length) / p.inspection_speed
     if "before_inspection" in p.popup_at and travelled >= p.popup_min_distance:
-        dive = max(depth - p.inspection_altitude, 0.0) / v.max_vertical_speed  # back down at camera altitude
+        dive = max(depth - p.inspection_altitude, 0.0) / v.climb_rate(v.cruise_speed)  # back down at camera altitude
         t += NavigationFix.APPROACH / v.cruise_speed + popup_seconds(scenario, depth) + dive
     return t
 
@@ -187,7 +187,7 @@ def rates_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> Rat
         if f.kind == "battery_drop" and f.level is not None and f.level <= b.low_percent:
             battery = min(1.0, battery + _geometric(f.time / tick))
     zone_search, zone_track = _zone_hazards(scenario, path, pipe, tick)
-    t_surface = max(depth - p.survey_altitude, 1.0) / v.max_vertical_speed + 10.0
+    t_surface = max(depth - p.survey_altitude, 1.0) / v.climb_rate(v.cruise_speed) + 10.0
     # the inspection (pop-up, lead-in, route) as done reports every spacing/speed s, the last one ending it
     t_done = p.inspection_spacing / p.inspection_speed
     n_wp = max(inspection_seconds(scenario, length, depth, first_at + 2.0 * length) / t_done, 1.0)

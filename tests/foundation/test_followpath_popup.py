@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from pipeinspect.config.loader import load_scenario
 from pipeinspect.guidance.maneuvers import FollowPath, ManeuverStatus, PopUp, ZUnits
 from pipeinspect.sim.simulator import Simulator
@@ -107,3 +109,29 @@ def test_follow_path_point_z_is_an_offset() -> None:
             break
     assert depth_mid is not None and abs(depth_mid - 3.0) < 0.7
     assert abs(sim.truth.depth - 7.0) < 0.7
+
+
+def test_popup_climbs_and_dives_circling_like_dunes_elevator() -> None:
+    """DUNE's PopUp climbs and dives on a loiter (Elevate, radius 15 m, the maneuver's speed)
+    around where each began; a straight climb at 1 m/s ended 130 m past the point."""
+    from pipeinspect.guidance.executors import ELEVATOR_RADIUS
+
+    sim = _sim()
+    _dive(sim, depth=20.0)
+    for _ in range(400):  # level at 20 m
+        sim.step()
+    start = (sim.truth.north, sim.truth.east)
+    sim.execute(PopUp(0.0, 0.0, 20.0, ZUnits.DEPTH, speed=1.5, flags=PopUp.FLG_CURR_POS))
+    farthest, speeds, surfaced = 0.0, [], False
+    for _ in range(6000):
+        sim.step()
+        surfaced = surfaced or sim.truth.depth <= 0.3
+        farthest = max(farthest, math.hypot(sim.truth.north - start[0], sim.truth.east - start[1]))
+        speeds.append(sim.truth.u)
+        if sim.maneuver_state().status is not ManeuverStatus.RUNNING:
+            break
+    assert sim.maneuver_state().status is ManeuverStatus.DONE and surfaced
+    assert abs(sim.truth.depth - 20.0) <= 0.5
+    # up circling the start, down circling where it surfaced (within a diameter of the start)
+    assert farthest <= 3.0 * ELEVATOR_RADIUS + 5.0
+    assert sorted(speeds)[len(speeds) // 2] == pytest.approx(1.5, abs=0.05)  # the maneuver's speed, not 1 m/s

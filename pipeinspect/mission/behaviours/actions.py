@@ -88,6 +88,7 @@ class Surface(ManeuverLeaf):
 
     READS = (*ManeuverLeaf.READS, keys.SURFACED_IN)
     STATUS = keys.Status.SURFACE
+    AHEAD = 40.0  # m: the shortest Goto
 
     def update(self) -> Status:
         self.set(keys.STATUS, self.STATUS)
@@ -95,9 +96,12 @@ class Surface(ManeuverLeaf):
             return Status.SUCCESS
         state = self.vehicle()
         if state is not None and (self._commanded_at is None or self.done() or self.failed()):
-            ahead = 40.0
+            v = self.ctx.scenario.vehicle
+            # Far enough ahead for the whole climb: every new Goto costs DUNE's LAUV a few seconds of
+            # headway at the plan start (measured against lauv-simulator-1).
+            ahead = max(self.AHEAD, 1.2 * v.cruise_speed * state.depth / v.climb_rate(v.cruise_speed))
             lat, lon = self.ctx.latlon_rad(state.north + ahead * math.cos(state.psi), state.east + ahead * math.sin(state.psi))
-            self.command(Goto(lat, lon, 0.0, ZUnits.DEPTH, self.ctx.scenario.vehicle.cruise_speed))
+            self.command(Goto(lat, lon, 0.0, ZUnits.DEPTH, v.cruise_speed))
         return Status.RUNNING
 
     def model_reads(self) -> tuple[str, ...]:
@@ -569,7 +573,7 @@ def dive_distance(ctx: MissionContext, state: VehicleState) -> float:
     """Metres travelled at the inspection speed while descending from the surface to camera altitude."""
     v = ctx.scenario.vehicle
     depth = max(state.depth + state.altitude - ctx.params.inspection_altitude, 0.0)
-    return 1.5 * depth / v.max_vertical_speed * ctx.params.inspection_speed
+    return 1.5 * depth / v.climb_rate(ctx.params.inspection_speed) * ctx.params.inspection_speed
 
 
 class PipelineTracked(MissionLeaf):
