@@ -52,9 +52,12 @@ class StoredPosition:
     # measured it (None until a fix corrected it): the surveyed position is (north, east) minus it.
     nav_offset: tuple[float, float] | None = None
     inspected: bool = False  # seen by the inspection pass, low over the pipe (not by the tracking side-scan)
+    turning: bool = False  # detected while the vehicle turned faster than TURNING_RATE (a search ring)
 
 
 ALONG_MARGIN = 15.0  # m behind the frontier a detection may lie and still count as progress
+TURNING_RATE = math.radians(4.0)  # rad/s: detections made turning faster are placed metres off (ping timing × yaw × range)
+TURNING_SUPERSEDED = 15.0  # m: … and leave the route to positions detected on a straight run this near
 AHEAD_MARGIN = 8.0  # m beyond the frontier a detection must lie to end a local search
 CROSS_TRACKING = 8.0  # m off the pipe line a detection may lie while tracking
 CROSS_SEARCHING = 40.0  # … and while searching for the continuation (pipes bend under sand)
@@ -182,7 +185,8 @@ class PipeTracker:
                     self.positions[i] = replace(self.positions[i], fresh=False)
                 confirmed, fresh = [], False
         self.positions.append(
-            StoredPosition(det.t, det.north, det.east, det.lat, det.lon, det.score, self.pass_index, fresh, bearing)
+            StoredPosition(det.t, det.north, det.east, det.lat, det.lon, det.score, self.pass_index, fresh, bearing,
+                           turning=abs(getattr(det, "yaw_rate", 0.0)) > TURNING_RATE)
         )
         if fresh:
             self.last_fresh_time = now
@@ -397,7 +401,8 @@ class PipeTracker:
         return near
 
     def _collinear(self, candidates: list[int], det: Detection) -> list[int]:
-        """The candidates that lie on one line with ``det`` (a pipe is a line; false alarms are not)."""
+        """The candidates that lie on one line with ``det`` (a pipe is a line; false alarms are not),
+        and, where they report directions, on the line through them in their mean direction."""
         keep = list(candidates)
         while len(keep) + 1 >= CONFIRM_COUNT:
             xy = np.array([(self.positions[i].north, self.positions[i].east) for i in keep] + [(det.north, det.east)])
@@ -406,7 +411,20 @@ class PipeTracker:
             residual = np.abs(centred @ vt[1])
             if residual.max() <= CONFIRM_LINE:
                 # A pipe sighting spreads along the pipe; repeated hits on one rock do not.
-                return keep if np.ptp(centred @ vt[0]) >= CONFIRM_SPAN else []
+                if np.ptp(centred @ vt[0]) < CONFIRM_SPAN:
+                    return []
+                # Two clusters always lie on "a line": hits circling one spot of the pipe and one
+                # stray return 50 m away confirmed a sighting and moved the frontier off the pipe.
+                bearings = [b for i in keep if (b := self.positions[i].bearing) is not None]
+                if (b := getattr(det, "pipe_bearing", None)) is not None:
+                    bearings.append(b)
+                axis = _axial_mean(bearings)
+                if axis is not None:
+                    along = centred @ np.array(axis)
+                    off = np.abs(centred @ np.array((-axis[1], axis[0])))
+                    if off.max() > CONFIRM_LINE + BEARING_LINE_SLOPE * float(np.ptp(along)):
+                        return []
+                return keep
             worst = int(np.argmax(residual[:-1]))
             keep.pop(worst)
         return []
@@ -676,9 +694,17 @@ class PipeTracker:
                                              inspected=True))
 
     def pipe_positions(self) -> list[tuple[float, float]]:
-        """The current pipe's fresh positions (navigation frame), in time order: what its route is made of."""
-        return [(p.north, p.east) for p in sorted(self.positions, key=lambda p: p.t)
-                if p.fresh and p.pass_index >= self.pipe_first_pass]
+        """The current pipe's fresh positions (navigation frame), in time order: what its route is made of.
+
+        A search ring's detections (``turning``) count only where no straight run saw the pipe
+        within TURNING_SUPERSEDED: they found the continuation, but lie metres off it."""
+        mine = [p for p in sorted(self.positions, key=lambda p: p.t) if p.fresh and p.pass_index >= self.pipe_first_pass]
+        straight = np.array([(p.north, p.east) for p in mine if not p.turning], dtype=float).reshape(-1, 2)
+        if len(straight) == 0 or len(straight) == len(mine):
+            return [(p.north, p.east) for p in mine]
+        tree = cKDTree(straight)
+        return [(p.north, p.east) for p in mine
+                if not p.turning or not np.isfinite(tree.query((p.north, p.east), distance_upper_bound=TURNING_SUPERSEDED)[0])]
 
     def inspection_waypoints(self, spacing: float, start: tuple[float, float] | None = None) -> list[tuple[float, float]]:
         """Waypoints along the whole pipe, about ``spacing`` apart, from the end nearest ``start``.

@@ -42,6 +42,8 @@ class PipeDetection:
 
     ``pipe_bearing`` is the direction of the pipe's axis at the detection (radians from north,
     local estimated frame, defined modulo π), when the detector can tell it; None otherwise.
+    ``yaw_rate`` is the vehicle's (rad/s) at the ping: in a hard turn a small error in the ping's
+    time moves the position by yaw rate × range × that error.
     """
 
     t: float
@@ -56,6 +58,7 @@ class PipeDetection:
     box: Box | None
     ping_index: int
     pipe_bearing: float | None = None
+    yaw_rate: float = 0.0
 
 
 class _HasTime(Protocol):
@@ -186,7 +189,8 @@ class Georeferencer:
         north = state.north + g * math.cos(bearing) + along_offset * math.cos(state.psi)
         east = state.east + g * math.sin(bearing) + along_offset * math.sin(state.psi)
         lat, lon = self._latlon(north, east)
-        return PipeDetection(state.t, side, slant, g, north, east, lat, lon, score, box, ping_index, pipe_bearing)
+        return PipeDetection(state.t, side, slant, g, north, east, lat, lon, score, box, ping_index, pipe_bearing,
+                             state.r)
 
     def __call__(
         self, box_centre_col: float, box_centre_row: float, side: Side | None, meta: WaterfallMeta,

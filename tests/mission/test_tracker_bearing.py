@@ -112,3 +112,45 @@ def test_a_search_does_not_take_a_line_far_from_where_the_pipe_was_lost() -> Non
     assert not tr.add(Det(now, 20.0, 76.0 + 65.0, 0.0), now, searching=True)
     assert not tr.add(Det(now + 2, 45.0, 76.5 + 65.0, 0.02), now + 2, searching=True)
     assert tr.frontier == frontier and tr.direction is not None and tr.direction[1] > 0.9
+
+
+def test_hits_circling_one_spot_and_a_stray_do_not_make_a_line() -> None:
+    """Five hits on one spot of a pipe running 23° (a search ring passing over it) and one
+    return 55 m away: an SVD line always fits two clusters, but the detections' own directions
+    say the stray lies 25 m off their line (m_default_current06 with the detector: the frontier
+    jumped onto the stray and the track ended at the bend, imaged 0.50)."""
+    tr = PipeTracker(Mission())
+    b = math.radians(23.0)
+    spot = [(562.2, -37.9), (562.1, -38.0), (562.1, -38.1), (561.4, -37.8), (563.4, -37.1)]
+    for k, (n, e) in enumerate(spot):
+        assert not tr.add(Det(760.0 + 0.1 * k, n, e, b + math.radians(k - 2)), 760.0 + 0.1 * k)
+    assert not tr.add(Det(762.9, 529.4, -81.0, math.radians(38.0)), 762.9)
+    assert tr.frontier is None
+    # the same spot and a detection on the pipe's line 50 m down it do confirm
+    assert tr.add(Det(763.5, 562.1 - 50.0 * math.cos(b), -38.0 - 50.0 * math.sin(b), b), 763.5)
+
+
+@dataclass(frozen=True)
+class TurningDet(Det):
+    yaw_rate: float = 0.0
+
+
+def test_a_search_rings_positions_leave_the_route_to_straight_runs() -> None:
+    """Detections made turning at 8-12°/s lie metres off the pipe (a ping-time error × yaw × range):
+    where the tracking's straight run saw the pipe nearby they do not shape the route; where
+    nothing else saw it they still do."""
+    tr = PipeTracker(Mission())
+    ring_rate = math.radians(10.0)
+    for k in range(16):  # a straight run east along north = 0 …
+        tr.add(TurningDet(float(k), 0.0, 3.0 * k, math.pi / 2), float(k))
+    for k in range(3):  # … a ring's hits 5 m off it, ahead …
+        tr.add(TurningDet(16.0 + k, 5.0, 48.0 + 2.0 * k, math.pi / 2, yaw_rate=ring_rate), 16.0 + k)
+    for k in range(16, 31):  # … the straight run over the same stretch and on …
+        tr.add(TurningDet(float(k) + 3.0, 0.0, 3.0 * k + 6.0, math.pi / 2), float(k) + 3.0)
+    for k in range(4):  # … and a ring's hits beyond it, where nothing else saw the pipe
+        tr.add(TurningDet(40.0 + k, 0.5, 115.0 + 3.0 * k, math.pi / 2, yaw_rate=ring_rate), 40.0 + k)
+    turning = [p for p in tr.positions if p.turning]
+    assert len(turning) == 7 and all(p.fresh for p in turning)
+    route = tr.pipe_positions()
+    assert all(abs(n) < 1.0 for n, _ in route)  # the ring's positions 5 m off are out …
+    assert sum(1 for _, e in route if e >= 115.0) == 4  # … the ones beyond the straight run stay
