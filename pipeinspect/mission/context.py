@@ -40,6 +40,7 @@ class InspectionPass:
     ended_at: float | None = None
     restarts: int = 0
     weaves: int = 0  # camera sweeps across the route where the pipe was lost from view
+    extends: int = 0  # times the pass followed the pipe on past the route's end (the camera still saw it)
 
     @property
     def route_m(self) -> float:

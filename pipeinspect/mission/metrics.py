@@ -262,6 +262,7 @@ def inspection_passes(passes: Sequence[Any], current: tuple[float, float] = (0.0
             "pass_s": round(p.ended_at - p.started_at, 1) if flown else None,
             "restarts": p.restarts,
             "weaves": p.weaves,
+            "extends": p.extends,
         })
     done = [r for r in rows if r["pass_s"] is not None]
 

@@ -719,8 +719,8 @@ class PipeTracker:
         if start is not None and len(out) > 1 and math.dist(out[-1], start) < math.dist(out[0], start):
             out.reverse()
         if len(out) >= 2:  # run past both ends: the last detections lag the true ends
-            out.insert(0, _extend(out[1], out[0], END_OVERSHOOT))
-            out.append(_extend(out[-2], out[-1], END_OVERSHOOT))
+            out.insert(0, extend_line(out[1], out[0], END_OVERSHOOT))
+            out.append(extend_line(out[-2], out[-1], END_OVERSHOOT))
         return out
 
 
@@ -1025,7 +1025,7 @@ def _axial_mean(bearings: list[float]) -> tuple[float, float] | None:
     return (math.cos(m), math.sin(m))
 
 
-def _extend(a: tuple[float, float], b: tuple[float, float], by: float) -> tuple[float, float]:
+def extend_line(a: tuple[float, float], b: tuple[float, float], by: float) -> tuple[float, float]:
     """The point ``by`` metres beyond ``b`` on the line from ``a``."""
     d = math.hypot(b[0] - a[0], b[1] - a[1]) or 1.0
     return (b[0] + by * (b[0] - a[0]) / d, b[1] + by * (b[1] - a[1]) / d)

@@ -19,7 +19,8 @@ def fly(sim: Simulator, maneuver, limit: float) -> None:
 
 
 def test_goto_arrives_within_radius_at_depth():
-    sim = Simulator(make_scenario(vehicle={"navigation": {"drift_fraction": 0.0, "random_walk": 0.0}}))
+    # a perfect navigation (GPS too: the dive from the surface takes fixes that are metres off)
+    sim = Simulator(make_scenario(vehicle={"navigation": {"drift_fraction": 0.0, "random_walk": 0.0, "gps_sigma": 0.0}}))
     sim.reset(3)
     fly(sim, Goto(*rad_latlon(sim, 300.0, 200.0), z=10.0, z_units=ZUnits.DEPTH, speed=1.5), 1000.0)
     assert sim.executor.status is ManeuverStatus.DONE

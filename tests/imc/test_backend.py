@@ -163,13 +163,14 @@ def test_poses_are_dead_reckoned_between_reports(backend: ImcBackend) -> None:
 def test_sensor_pose_is_the_simulated_truth(discovery: list[int]) -> None:
     from tests.conftest import make_scenario
 
-    sc = make_scenario(faults=[{"kind": "navigation_jump", "time": 5.0, "offset": [20.0, 0.0]}])
+    # the jump comes once the vehicle is under (near the surface a GPS fix would undo it at once)
+    sc = make_scenario(faults=[{"kind": "navigation_jump", "time": 25.0, "offset": [20.0, 0.0]}])
     with ImcSimServer(sc, port=0, speedup=SPEEDUP, announce_ports=discovery, announce_period=0.2) as srv, \
             ImcBackend("127.0.0.1", srv.port, srv.sim.frame, sc.vehicle.battery, announce_ports=discovery,
                        world=srv.sim.world) as be:
         be.wait_ready()
         be.execute(Goto(*rad_latlon(be, 100.0, 0.0), 5.0, ZUnits.DEPTH, 1.5))
-        be.advance(20.0)  # the estimate jumped 20 m at t=5; the truth did not
+        be.advance(40.0)  # the estimate jumped 20 m at t=25; the truth did not
         pose, est = be.sensor_pose(), be.estimated_state()
         truth = srv.sim.truth
         assert pose is not None and est is not None

@@ -53,7 +53,8 @@ def fly(backend: ImcBackend, limit: float, on_step: object = None) -> list[Vehic
 
 def test_inspection_pass_as_one_follow_path_over_imc(lockstep: tuple[ImcSimServer, ImcBackend]) -> None:
     server, backend = lockstep
-    backend.execute(Goto(*rad(backend, -20.0, 40.0), 3.0, ZUnits.ALTITUDE, 1.0))
+    # far enough to be down at 3 m altitude when it arrives (at 1 m/s the LAUV dives ~0.26 m/s)
+    backend.execute(Goto(*rad(backend, -150.0, 40.0), 3.0, ZUnits.ALTITUDE, 1.0))
     fly(backend, 600.0)
     assert backend.maneuver_state().status is ManeuverStatus.DONE
     # A pass along a 200 m pipe: 21 points at 10 m spacing, one maneuver, 1 m/s, 3 m altitude.
@@ -69,7 +70,12 @@ def test_inspection_pass_as_one_follow_path_over_imc(lockstep: tuple[ImcSimServe
     straight = math.dist((start.north, start.east), (200.0, 40.0)) / 1.0  # at the commanded speed
     assert abs(duration - straight) <= 0.1 * straight, duration  # no slowing at the points
     along = [p for p in poses if 20.0 < p.north < 180.0]
-    assert max(abs(p.east - 40.0) for p in along) < 1.5
+    # the line is flown on the navigation estimate: the truth is off it by the estimate's error too
+    # (the GPS fixes of the dive from the surface, gps_sigma 1.5 m)
+    est = backend.estimated_state()
+    assert est is not None
+    nav_error = math.hypot(est.north - poses[-1].north, est.east - poses[-1].east)
+    assert max(abs(p.east - 40.0) for p in along) < 1.5 + nav_error
     assert all(abs(p.altitude - 3.0) < 0.6 for p in along)
     speeds = [math.hypot(p.vn, p.ve) for p in along]
     assert min(speeds) > 0.9  # constant speed through the intermediate points

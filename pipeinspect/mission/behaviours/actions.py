@@ -30,7 +30,7 @@ from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.base import PHASE_VAR, REVERSED_VAR, STATUS_VAR, MissionLeaf
 from pipeinspect.mission.budget import budget_short
 from pipeinspect.mission.context import InspectionPass, MissionContext
-from pipeinspect.mission.tracker import PipeTracker
+from pipeinspect.mission.tracker import PipeTracker, extend_line
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.abstraction import Outcome, Value, Variable
 
@@ -649,6 +649,9 @@ class InspectSegments(ManeuverLeaf):
     WEAVE_SPACING = 8.0  # m between the weave's points
     WEAVE_LENGTH = 96.0  # m of route per weave (two cycles), then WEAVE_AFTER straight
     SUPPORT_STEP, SUPPORT_RADIUS = 5.0, 8.0  # m: a route point with a stored position this close is where the pipe shows
+    END_SEEN = 8.0  # m: the camera saw the pipe this close to the route's end: the pipe goes on …
+    END_EXTEND = 20.0  # m: … so the pass follows it on this much further along the last leg …
+    MAX_EXTENDS = 6  # … at most this many times
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name, ctx)
@@ -674,6 +677,7 @@ class InspectSegments(ManeuverLeaf):
         self._weave_end: float | None = None  # arc where the weave being flown ends
         self._support: list[bool] | None = None  # per SUPPORT_STEP of route: stored positions near it
         self._straight_from = 0.0  # arc where the last weave ended
+        self._extends = 0  # END_EXTENDs flown past the route's end
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -695,6 +699,9 @@ class InspectSegments(ManeuverLeaf):
               and self.fix.wanted(tracker)):
             self.command(self.fix.popup(tracker, state, waypoints))
             self._fixing = True
+            return self.running()
+        if (state is not None and len(waypoints) >= 2 and self._commanded_at is not None and self.done()
+                and self._extend_past_end(state)):
             return self.running()
         if len(waypoints) < 2 or (self._commanded_at is not None and self.done()):
             if self._pass is not None:
@@ -724,6 +731,21 @@ class InspectSegments(ManeuverLeaf):
         elif self._weave_end is not None and self._progress >= self._weave_end:
             self._weave_end, self._straight_from = None, self._progress  # a stretch straight again, then another weave
         return self.running()
+
+    def _extend_past_end(self, state: VehicleState) -> bool:
+        """The route ran out while the camera still saw the pipe (the side-scan saw its last metres
+        late, or a sharp bend ended the track): follow it on along the last leg, END_EXTEND at a
+        time, while the camera keeps seeing it near the end (at most MAX_EXTENDS)."""
+        total = _length(self._route)
+        if self._extends >= self.MAX_EXTENDS or self._camera_progress < total - self.END_SEEN:
+            return False
+        self._extends += 1
+        self._route.append(extend_line(self._route[-2], self._route[-1], self.END_EXTEND))
+        self._issue(state, max(self._progress, total - self.END_SEEN))
+        if self._pass is not None:
+            self._pass.extends += 1
+            self._pass.route = (*self._pass.route, self._route[-1])
+        return True
 
     def _blind(self) -> float:
         """Metres of the route flown, past the lead-in, since the camera last saw the pipe (or since the
