@@ -270,3 +270,20 @@ def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
     assert sum(p["weaves"] for p in m["inspection_passes"]) >= 1
+
+
+def test_the_inspection_follows_the_pipe_past_the_end_the_tracking_stored(tmp_path: Path) -> None:
+    """The side-scan is out (a dropout) while the tracking reaches the last 80 m of the default
+    pipe, both ways: the stored positions, and so the route, end 80 m short. The camera still
+    sees the pipe at the route's end, so the pass follows it on, 20 m at a time, to its real end
+    (imaged 0.86, outcome partial, before)."""
+    import yaml
+
+    from pipeinspect import resources
+
+    data = yaml.safe_load(resources.scenario("default").read_text())
+    data["faults"] = [{"kind": "sonar_dropout", "time": 680.0, "end": 1700.0}]
+    m = run(scenario_from_dict(data), tmp_path)
+    (p,) = m["inspection_passes"]
+    assert p["extends"] >= 3
+    assert m["outcome"] == "completed" and m["imaged_fraction"] >= 0.98
