@@ -909,7 +909,12 @@ class InspectSegments(ManeuverLeaf):
         self._shift = shift
         leg = max(a for a in self._leg_starts if a <= max(self._progress, self._lead_in))
         first_on_leg, self._corrected_at = self._corrected_at < leg, self._progress
-        if first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and self._progress - leg <= self.RESTART_WITHIN:
+        # Within RESTART_WITHIN of the leg's start, or anywhere before the camera saw the pipe on
+        # this leg (a sweep that fell just short, a side-scan line that came late): the metres
+        # from the leg's start were all flown beside the pipe.
+        unseen = self._camera_progress < leg
+        if first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and (
+                self._progress - leg <= self.RESTART_WITHIN or unseen):
             start = _remaining(self._route, leg)[0]
             if self._pass is not None and self._pass.restarts < self.MAX_RESTARTS and not any(
                     math.dist(start, done) < self.RESTART_WITHIN for done in self._restarted):
