@@ -318,7 +318,15 @@ class ImcBackend(VehicleBackend):
             return self._now() if self._due is None else self._due
 
     def _now(self) -> float:
-        return self._ls.time if self.lockstep and self._ls.stamp0 is not None else self.clock.now()
+        if self.lockstep and self._ls.stamp0 is not None:
+            return self._ls.time
+        # Never before the newest report: a busy client's clock estimate can trail the stamps by
+        # a tick, and a pose from the "future" would be extrapolated backwards by nobody.
+        now = self.clock.now()
+        for s in (self._truth, self._pose):
+            if s is not None and s.t > now:
+                now = s.t
+        return now
 
     def execute(self, maneuver: Maneuver) -> None:
         try:

@@ -154,8 +154,7 @@ def test_poses_are_dead_reckoned_between_reports(backend: ImcBackend) -> None:
     for _ in range(20):  # the run loop's 0.1 s steps; reports come every 0.5 s
         backend.advance(0.1)
         pose = backend.sensor_pose()
-        # (in real time a report can carry a stamp a few ms past the client's clock estimate)
-        assert pose is not None and -0.05 <= backend.time - pose.t <= backend.max_extrapolation
+        assert pose is not None and 0.0 <= backend.time - pose.t <= backend.max_extrapolation
         poses.append(pose)
     assert len({round(p.t, 3) for p in poses}) >= 15
     assert all(b.north >= a.north for a, b in zip(poses, poses[1:], strict=False))
