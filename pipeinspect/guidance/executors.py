@@ -259,9 +259,10 @@ class PopUpExecutor(PathExecutor):
         by the line-of-sight angle of the radial error (from the centre the vehicle first runs out
         to the circle along its heading)."""
         dn, de = est.north - self.centre[0], est.east - self.centre[1]
+        dist = math.hypot(dn, de)
         sign = 1.0 if clockwise else -1.0
-        bearing = math.atan2(de, dn) if math.hypot(dn, de) > 1e-6 else est.psi - sign * math.pi / 2.0
-        radial = math.atan2(math.hypot(dn, de) - ELEVATOR_RADIUS, LOOKAHEAD)
+        bearing = math.atan2(de, dn) if dist > 1e-6 else est.psi - sign * math.pi / 2.0
+        radial = math.atan2(dist - ELEVATOR_RADIUS, LOOKAHEAD)
         self.cmd.heading = self.course.heading_for(bearing + sign * (math.pi / 2.0 + radial), est)
         self.cmd.speed = self.popup.speed
 
