@@ -35,6 +35,21 @@ def mission_scenario(tmp_path: Path) -> Path:
     return path
 
 
+def realtime_scenario(tmp_path: Path) -> Path:
+    """The default site with a ~200 m pipe and no pop-up or long probes past the ends.
+
+    The real-time path is about pacing, not the mission's reach: a 1,400 s mission (35 s wall at
+    40x) shows what the whole 3,800 s one did, in a third of the suite's time.
+    """
+    data = yaml.safe_load(mission_scenario(tmp_path).read_text())
+    data["pipelines"][0]["points"] = [[250.0, -175.0], [430.0, -95.0]]
+    data["pipelines"][0].pop("buried", None)
+    data["mission"].update(popup_at=[], local_search_probe=0.0, local_search_reach=40.0)
+    path = tmp_path / "short-mission.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
 def run_mission(scenario: Path, out: Path, *backend: str) -> dict[str, Any]:
     cmd = [sys.executable, "-m", "pipeinspect", "run", str(scenario), "--seed", str(SEED), "--out", str(out),
            "--quiet", "--no-images", "--perception", "oracle", "--max-time", str(MAX_TIME), *backend]
@@ -78,8 +93,8 @@ def test_default_mission_in_lockstep_equals_in_process(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_default_mission_over_imc_in_real_time(tmp_path: Path) -> None:
-    scenario = mission_scenario(tmp_path)
+def test_a_mission_over_imc_in_real_time(tmp_path: Path) -> None:
+    scenario = realtime_scenario(tmp_path)
     local = run_mission(scenario, tmp_path / "sim", "--backend", "sim")
     discovery = free_udp_ports(2)
     proc, port = start_server(scenario, discovery, SPEEDUP, "--seed", str(SEED))
