@@ -297,8 +297,9 @@ class Mission(Strict):
     popup_min_distance: float = Field(default=400.0, ge=0.0, le=1e6, strict=True)
     popup_duration: Annotated[Duration, Field(gt=0.0)] = 10.0  # s at the surface for the fix
     max_mission_time: Annotated[Duration, Field(gt=0.0)] = 4 * 3600.0
-    # Which pipes to inspect: the first one found, every one in the survey area, or the first N.
-    pipelines: Literal["first", "all"] | Annotated[int, StrictType(), Field(ge=1, le=L.MAX_ITEMS)] = "first"
+    # Which pipes to inspect: every one in the survey area (after each, the survey resumes where it
+    # was left), the first one found (then home: the paper's mission), or the first N.
+    pipelines: Literal["first", "all"] | Annotated[int, StrictType(), Field(ge=1, le=L.MAX_ITEMS)] = "all"
 
     @model_validator(mode="after")
     def _bounded_patterns(self) -> Mission:

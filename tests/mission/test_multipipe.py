@@ -41,10 +41,10 @@ def test_pipelines_setting_rejects_anything_else_naming_the_field(value: object)
         make_scenario(mission={"pipelines": value})
 
 
-def test_default_is_the_first_pipe() -> None:
-    """``all`` resumes the survey after every pipe (a single-pipe mission flies the whole box):
-    opt-in per scenario until the resumed survey skips covered ground fast enough."""
-    assert Mission().pipelines == "first"
+def test_default_is_every_pipe_of_the_area() -> None:
+    """A user's site says nothing of how many pipes it holds: the mission looks for all of them
+    (the whole missions below fly the default); ``first`` is the paper's one-pipe mission."""
+    assert Mission().pipelines == "all"
 
 
 def test_an_inspected_pipe_is_known_and_a_new_one_starts_a_new_track() -> None:
@@ -116,7 +116,7 @@ def _fly(tmp_path, lines, mission=None, battery=None, seed=1):
     sc = make_scenario(
         survey_area={"north": 0.0, "east": 0.0, "length": 450.0, "width": 300.0}, vehicle=vehicle,
         pipelines=[{"name": f"p{i}", "points": pts, "diameter": 0.6} for i, pts in enumerate(lines)],
-        mission={"survey_hstep": 80.0, "local_search_reach": 40.0, "max_mission_time": 20000.0, "pipelines": "all",
+        mission={"survey_hstep": 80.0, "local_search_reach": 40.0, "max_mission_time": 20000.0,
                  **(mission or {})},
     )
     opts = RunOptions(seed=seed, out=tmp_path, perception="oracle", images=False, progress=False, plots=False,

@@ -14,6 +14,6 @@ vehicle:
   start_heading: 300.0
   battery: {capacity_wh: 1400.0, low_percent: 15.0}
   navigation: {drift_fraction: 0.001, random_walk: 0.01, gps_sigma: 1.0}
-mission: {survey_hstep: 80.0, max_mission_time: 28800.0}
+mission: {survey_hstep: 80.0, max_mission_time: 28800.0, pipelines: first}   # one known pipe: inspect it, then home
 faults:
   - {kind: battery_drop, time: 1500.0, level: 12.0}

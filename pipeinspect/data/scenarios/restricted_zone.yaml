@@ -16,4 +16,4 @@ vehicle:
   start: [0.0, 0.0]
   start_heading: 300.0
   navigation: {drift_fraction: 0.001, random_walk: 0.01, gps_sigma: 1.0}
-mission: {survey_hstep: 80.0, max_mission_time: 28800.0}
+mission: {survey_hstep: 80.0, max_mission_time: 28800.0, pipelines: first}   # one known pipe: inspect it, then home

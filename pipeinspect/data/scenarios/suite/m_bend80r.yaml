@@ -16,4 +16,4 @@ vehicle:
   start: [0.0, -300.0]
   start_heading: 45.0
   navigation: {drift_fraction: 0.001, random_walk: 0.01, gps_sigma: 1.0}
-mission: {survey_hstep: 80.0, max_mission_time: 9000.0}
+mission: {survey_hstep: 80.0, max_mission_time: 9000.0, pipelines: first}   # one known pipe: inspect it, then home

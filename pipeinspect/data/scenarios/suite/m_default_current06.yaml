@@ -28,5 +28,6 @@ vehicle:
   battery: {capacity_wh: 1400.0, low_percent: 15.0}
   navigation: {drift_fraction: 0.001, random_walk: 0.01, gps_sigma: 1.0}   # DVL-aided INS, 0.1 % of distance
 mission:
+  pipelines: first   # one known pipe: inspect it, then home (the default, all, surveys on for others)
   survey_hstep: 80.0
   max_mission_time: 28800.0

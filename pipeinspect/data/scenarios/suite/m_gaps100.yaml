@@ -17,4 +17,4 @@ current: {north: 0.05, east: 0.1}
 vehicle:
   start: [0.0, -400.0]
   navigation: {drift_fraction: 0.001, random_walk: 0.01, gps_sigma: 1.0}
-mission: {survey_hstep: 80.0, max_mission_time: 14400.0}
+mission: {survey_hstep: 80.0, max_mission_time: 14400.0, pipelines: first}   # one known pipe: inspect it, then home
