@@ -263,7 +263,9 @@ def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp
         current={"north": 0.062, "east": 0.016},
         vehicle={"start": [233.6, -437.7], "start_heading": 49.4,
                  "navigation": {"drift_fraction": 0.008, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
+        # first: the sweep is in the one inspection; with the default (all) the detector would
+        # survey the rest of the box after it, three times the CPU (175 s against 55 s)
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0, "pipelines": "first"},
     )
     opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
     m = MissionRun(sc, opts).run()
