@@ -33,12 +33,15 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy pipeinspect
 
-# Locally the tests marked slow are left out (make test in about three minutes); CI (CI=true) and
-# `make test-all` run the whole suite.
-SLOW := $(if $(CI),,-m "not slow")
+# Locally the tests marked slow are left out; CI (CI=true) and `make test-all` run the whole suite.
+# The tests run on JOBS processes (pytest-xdist), except those paced by the wall clock (marked
+# realtime): they run after the others, alone, so that no test shares the machine with itself.
+JOBS ?= 2
+NOT_SLOW := $(if $(CI),, and not slow)
 
 pytest: $(STAMP) system $(NUSMV)
-	$(BIN)/pytest -q $(SLOW)
+	$(BIN)/pytest -q -n $(JOBS) -m "not realtime$(NOT_SLOW)"
+	$(BIN)/pytest -q -m "realtime$(NOT_SLOW)"
 
 test-all: lint typecheck
 	$(MAKE) pytest CI=true

@@ -54,7 +54,8 @@ def discovery() -> list[int]:
     return free_udp_ports(3)
 
 
-@pytest.fixture(params=[pytest.param("lockstep"), pytest.param("realtime", marks=pytest.mark.slow)])
+@pytest.fixture(params=[pytest.param("lockstep"),
+                        pytest.param("realtime", marks=[pytest.mark.slow, pytest.mark.realtime])])
 def pacing(request: pytest.FixtureRequest) -> str:
     """Lockstep by default (the vehicle waits for the client: no test depends on the machine's
     load); the same tests at SPEEDUP times real time run with the slow ones (CI). A test about
@@ -62,7 +63,7 @@ def pacing(request: pytest.FixtureRequest) -> str:
     return str(request.param)
 
 
-REALTIME_ONLY = pytest.mark.parametrize("pacing", ["realtime"])
+REALTIME_ONLY = pytest.mark.parametrize("pacing", [pytest.param("realtime", marks=pytest.mark.realtime)])
 
 
 @pytest.fixture

@@ -93,6 +93,7 @@ def test_default_mission_in_lockstep_equals_in_process(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_a_mission_over_imc_in_real_time(tmp_path: Path) -> None:
     scenario = realtime_scenario(tmp_path)
     local = run_mission(scenario, tmp_path / "sim", "--backend", "sim")

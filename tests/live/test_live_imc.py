@@ -16,6 +16,7 @@ from tests.live.wsclient import capture
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_live_view_over_imc(tmp_path):
     discovery = free_udp_ports(2)
     proc, imc_port = start_server(SHORT, discovery, 40.0, "--seed", "1")
