@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse.csgraph import minimum_spanning_tree, shortest_path
 from scipy.spatial import cKDTree
 
 from pipeinspect.config.scenario import Mission
@@ -755,8 +756,7 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     sizes = np.array([len(m) for m in members])
     if len(med) < 2:
         return [(float(med[0, 0]), float(med[0, 1]))]
-    # An end of the chain: the cluster farthest from an arbitrary one (then chain greedily).
-    first = int(np.argmax(np.hypot(*(med - med[0]).T)))
+    first = _chain_end(med)
     order = [first]
     left = set(range(len(med))) - {first}
     while left:
@@ -789,6 +789,20 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     if kept[-1] != len(chain) - 1:
         kept.append(len(chain) - 1)
     return [(float(chain[i, 0]), float(chain[i, 1])) for i in kept]
+
+
+def _chain_end(med: NDArray) -> int:
+    """An end of the pipe the clusters lie on, where the chain starts (then it grows greedily): an
+    end of the longest path through their minimum spanning tree. The cluster farthest from an
+    arbitrary one is an end only where the pipe runs roughly straight: on a pipe that bends back
+    on itself (a hairpin, a U) the farthest can be a corner, and a chain grown from there jumps
+    from one leg's end to the middle of another."""
+    d = np.hypot(med[:, None, 0] - med[None, :, 0], med[:, None, 1] - med[None, :, 1])
+    # coincident medians would read as "no edge" in the sparse graph: a hair apart instead
+    tree = minimum_spanning_tree(np.where(d > 0.0, d, 1e-9) - np.eye(len(med)) * 1e-9)
+    # in a tree the node farthest from any node ends a longest path (on a straight pipe, the
+    # cluster farthest from the first, as before)
+    return int(np.argmax(shortest_path(tree, directed=False, indices=0)))
 
 
 def _untangle(pts: NDArray, order: list[int], window: int = 8) -> list[int]:

@@ -144,3 +144,24 @@ def test_the_route_does_not_fold_back_at_its_first_clusters() -> None:
     route = np.array(_chain(pts, 10.0))
     east = route[:, 1] if route[0, 1] < route[-1, 1] else route[::-1, 1]
     assert np.all(np.diff(east) > 0.0) and _route_off_pipe(route) < 1.5
+
+
+def test_a_pipe_that_bends_back_on_itself_is_chained_from_its_end() -> None:
+    """A random hard site (detector, seed 1): legs east-north-east, then back south, then west
+    48-100 m beside the first. The cluster farthest from the first one was the second corner,
+    not an end: the chain grown from there ran down the first leg and jumped 185 m to the
+    middle of the third, and 150 m of it went unimaged (0.69, partial)."""
+    rng = np.random.default_rng(11)
+    vertices = np.array([(0.0, 0.0), (96.9, 269.4), (2.3, 302.6), (-0.1, 134.0)])
+    pts: list[tuple[float, float]] = []
+    for a, b in zip(vertices[:-1], vertices[1:], strict=True):
+        n = int(math.dist(a, b) / 1.5)
+        pts += [tuple(a + (b - a) * s + rng.normal(0.0, 0.5, 2)) for s in np.linspace(0.0, 1.0, n, endpoint=False)]
+    pts = pts[3:] + pts[:3]  # the first position stored a few metres along the first leg
+    route = np.array(_chain(pts, 10.0))
+    steps = np.hypot(*np.diff(route, axis=0).T)
+    assert steps.max() < 25.0, steps.max()  # no jump between legs
+    for end in (vertices[0], vertices[-1]):
+        assert min(math.dist(end, route[0]), math.dist(end, route[-1])) < 6.0, (route[0], route[-1])
+    for v in vertices[1:3]:
+        assert _route_to(route, v) < 2.8
