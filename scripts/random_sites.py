@@ -87,10 +87,14 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=28)
     ap.add_argument("--first", type=int, default=0)
     ap.add_argument("--profile", choices=sorted(PROFILES), default="normal")
+    ap.add_argument("--pipelines", choices=["first", "all"], default=None,
+                    help="write mission.pipelines (default: left out, so the mission's default, all)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for k in range(args.first, args.first + args.count):
         sc = site(k, PROFILES[args.profile])
+        if args.pipelines is not None:
+            sc["mission"]["pipelines"] = args.pipelines
         (args.out / f"{args.profile}_{k:02d}.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
     print(f"{args.count} {args.profile} sites in {args.out}")
 
