@@ -772,7 +772,11 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     # neighbours before them and off the line of the two after. A cluster on either line is
     # kept: an end cluster lies on its neighbours' extension, the vertex of a sharp bend on
     # the leg it ends (one line through both legs would cut the corner off).
-    chain = _bend_vertices(_straighten(_drop_strays(chain)), spacing)
+    keep = []
+    for j in range(len(chain)):
+        sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
+        keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
+    chain = _bend_vertices(_straighten(chain[np.array(keep)]), spacing)
     # Thinned to ``spacing``, but never so that a leg of the route passes farther than
     # ROUTE_TOLERANCE from a cluster it skips (the corner of a sharp bend).
     kept = [0]
@@ -785,23 +789,6 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     if kept[-1] != len(chain) - 1:
         kept.append(len(chain) - 1)
     return [(float(chain[i, 0]), float(chain[i, 1])) for i in kept]
-
-
-def _drop_strays(chain: NDArray, passes: int = 4) -> NDArray:
-    """``chain`` less its stray clusters, looked for again among the new neighbours of those
-    dropped. Strays in a row keep each other on "their" line (grid_canyon, detector: three
-    clutter clusters 11-14 m beside the pipe); once two are gone the third, left between
-    clusters of the pipe, is off both lines — one pass had left it on the route, and the
-    camera missed 50 m of pipe on either side of the kink."""
-    for _ in range(passes):
-        keep = []
-        for j in range(len(chain)):
-            sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
-            keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
-        if all(keep):
-            break
-        chain = chain[np.array(keep)]
-    return chain
 
 
 def _chain_end(med: NDArray) -> int:

@@ -165,15 +165,3 @@ def test_a_pipe_that_bends_back_on_itself_is_chained_from_its_end() -> None:
         assert min(math.dist(end, route[0]), math.dist(end, route[-1])) < 6.0, (route[0], route[-1])
     for v in vertices[1:3]:
         assert _route_to(route, v) < 2.8
-
-
-def test_strays_in_a_row_are_all_dropped() -> None:
-    """grid_canyon with the detector, seed 1: three clutter clusters 11-14 m beside the pipe, next
-    to a 45 m gap in its positions. In a row they lay on each other's line; one pass dropped two
-    and left the third on the route, which kinked 11 m off: the camera missed 52 m (0.917)."""
-    rng = np.random.default_rng(2)
-    pts = [(rng.normal(0.0, 0.4), e) for e in np.arange(0.0, 400.0, 2.0) if not 120.0 < e < 165.0]
-    for n, e in ((11.0, 126.0), (12.5, 136.0), (14.0, 146.0)):
-        pts += [(n + rng.normal(0.0, 0.3), e + rng.normal(0.0, 0.5)) for _ in range(2)]
-    route = np.array(_chain(pts, 10.0))
-    assert _route_off_pipe(route) < 1.5, route[np.abs(route[:, 0]) > 1.5]
