@@ -798,8 +798,9 @@ def _chain_end(med: NDArray) -> int:
     on itself (a hairpin, a U) the farthest can be a corner, and a chain grown from there jumps
     from one leg's end to the middle of another."""
     d = np.hypot(med[:, None, 0] - med[None, :, 0], med[:, None, 1] - med[None, :, 1])
-    # coincident medians would read as "no edge" in the sparse graph: a hair apart instead
-    tree = minimum_spanning_tree(np.where(d > 0.0, d, 1e-9) - np.eye(len(med)) * 1e-9)
+    d[d == 0.0] = 1e-9  # coincident medians would read as "no edge" in the dense graph: a hair apart
+    np.fill_diagonal(d, 0.0)
+    tree = minimum_spanning_tree(d)
     # in a tree the node farthest from any node ends a longest path (on a straight pipe, the
     # cluster farthest from the first, as before)
     return int(np.argmax(shortest_path(tree, directed=False, indices=0)))

@@ -26,13 +26,20 @@ SPEEDUP = 40.0
 MAX_TIME = 5000.0  # simulated seconds: bounds the IMC run to ~2 min wall at 40×
 
 
-def mission_scenario(tmp_path: Path) -> Path:
+def _default_mission() -> dict[str, Any]:
     """scenarios/default.yaml as the mission tree flies it (without a fixed ``plan:`` if it has one)."""
-    data = yaml.safe_load((ROOT / "scenarios" / "default.yaml").read_text())
+    data: dict[str, Any] = yaml.safe_load((ROOT / "scenarios" / "default.yaml").read_text())
     data.pop("plan", None)
-    path = tmp_path / "default-mission.yaml"
+    return data
+
+
+def _write(data: dict[str, Any], path: Path) -> Path:
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+def mission_scenario(tmp_path: Path) -> Path:
+    return _write(_default_mission(), tmp_path / "default-mission.yaml")
 
 
 def realtime_scenario(tmp_path: Path) -> Path:
@@ -41,13 +48,11 @@ def realtime_scenario(tmp_path: Path) -> Path:
     The real-time path is about pacing, not the mission's reach: a 1,400 s mission (35 s wall at
     40x) shows what the whole 3,800 s one did, in a third of the suite's time.
     """
-    data = yaml.safe_load(mission_scenario(tmp_path).read_text())
+    data = _default_mission()
     data["pipelines"][0]["points"] = [[250.0, -175.0], [430.0, -95.0]]
     data["pipelines"][0].pop("buried", None)
     data["mission"].update(popup_at=[], local_search_probe=0.0, local_search_reach=40.0)
-    path = tmp_path / "short-mission.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+    return _write(data, tmp_path / "short-mission.yaml")
 
 
 def run_mission(scenario: Path, out: Path, *backend: str) -> dict[str, Any]:
