@@ -101,17 +101,25 @@ def _comparable(row: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in row.items() if k not in skip}
 
 
-def test_reproduced_run_matches_its_row_and_ray_matches_local(tmp_path: Path) -> None:
+@pytest.mark.slow  # starting a local Ray node takes ~20 s
+def test_ray_matches_local(tmp_path: Path) -> None:
 
     import ray  # noqa: F401
 
-    spec = write_spec(tmp_path, keep_run_files="all")
+    spec = write_spec(tmp_path)
     local = run_campaign(CampaignOptions(spec, tmp_path / "local", runs=4, workers=2, progress=False))
     on_ray = run_campaign(CampaignOptions(spec, tmp_path / "ray", runs=4, workers=2, engine="ray", progress=False))
     assert local["finished"] == on_ray["finished"] == 4
     a, b = rows_by_index(tmp_path / "local"), rows_by_index(tmp_path / "ray")
     assert [_comparable(a[i]) for i in range(4)] == [_comparable(b[i]) for i in range(4)]
     assert len({r["p_fault_kinds"] for r in a.values()}) > 1  # the draws differ between runs
+
+
+def test_reproduced_run_matches_its_row(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, keep_run_files="all")
+    local = run_campaign(CampaignOptions(spec, tmp_path / "local", runs=4, workers=2, progress=False))
+    assert local["finished"] == 4
+    a = rows_by_index(tmp_path / "local")
 
     # Reproduce a fault run alone with the printed command; its metrics equal the campaign row.
     row = next(r for r in a.values() if r["p_fault_kinds"])

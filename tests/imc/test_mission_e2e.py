@@ -1,8 +1,8 @@
 """CI end to end: ``serve-imc`` in one process, ``run --backend imc`` in another, over loopback.
 
-Lockstep (the CI test): ``serve-imc --lockstep`` advances only when the client asks, so the
-run over IMC is the in-process run whatever the load on the machine: the same metrics. The
-real-time path (40×, the backend learns the rate from the stamps) keeps a looser, slow test:
+Lockstep: ``serve-imc --lockstep`` advances only when the client asks, so the run over IMC is
+the in-process run whatever the load on the machine: the same metrics. ``make test`` flies a
+short mission so; CI (slow marker) also flies the whole default one. The real-time path (40×, the backend learns the rate from the stamps) keeps a looser, slow test:
 there a loaded client falls behind, and the run says so in its tick-lag metrics.
 """
 
@@ -42,11 +42,11 @@ def mission_scenario(tmp_path: Path) -> Path:
     return _write(_default_mission(), tmp_path / "default-mission.yaml")
 
 
-def realtime_scenario(tmp_path: Path) -> Path:
+def short_scenario(tmp_path: Path) -> Path:
     """The default site with a ~200 m pipe and no pop-up or long probes past the ends.
 
-    The real-time path is about pacing, not the mission's reach: a 1,400 s mission (35 s wall at
-    40x) shows what the whole 3,800 s one did, in a third of the suite's time.
+    Pacing and lockstep are about the link, not the mission's reach: a 1,400 s mission (35 s wall
+    at 40x) shows what the whole 3,800 s one did, in a third of the suite's time.
     """
     data = _default_mission()
     data["pipelines"][0]["points"] = [[250.0, -175.0], [430.0, -95.0]]
@@ -71,8 +71,16 @@ WALL_KEYS = {"wall_time_s", "realtime_factor", "wall_breakdown_s", "monitor_seco
 ENERGY_KEYS = {"energy_used_wh", "battery_end_pct"}
 
 
+def test_a_short_mission_in_lockstep_equals_in_process(tmp_path: Path) -> None:
+    assert_lockstep_equals_in_process(short_scenario(tmp_path), tmp_path)
+
+
+@pytest.mark.slow
 def test_default_mission_in_lockstep_equals_in_process(tmp_path: Path) -> None:
-    scenario = mission_scenario(tmp_path)
+    assert_lockstep_equals_in_process(mission_scenario(tmp_path), tmp_path)
+
+
+def assert_lockstep_equals_in_process(scenario: Path, tmp_path: Path) -> None:
     local = run_mission(scenario, tmp_path / "sim", "--backend", "sim")
     discovery = free_udp_ports(2)
     proc, port = start_server(scenario, discovery, 1.0, "--seed", str(simulator_seed(SEED)), "--lockstep")
@@ -100,7 +108,7 @@ def test_default_mission_in_lockstep_equals_in_process(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.realtime
 def test_a_mission_over_imc_in_real_time(tmp_path: Path) -> None:
-    scenario = realtime_scenario(tmp_path)
+    scenario = short_scenario(tmp_path)
     local = run_mission(scenario, tmp_path / "sim", "--backend", "sim")
     discovery = free_udp_ports(2)
     proc, port = start_server(scenario, discovery, SPEEDUP, "--seed", str(SEED))

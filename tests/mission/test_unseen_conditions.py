@@ -182,6 +182,7 @@ def test_a_cross_current_leaves_no_steady_offset_on_the_inspection(tmp_path: Pat
     assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
 
 
+@pytest.mark.slow  # a whole mission of 1-2 h simulated: 10-20 s
 def test_at_one_percent_drift_the_side_scan_finds_the_pipe_before_the_camera_does(tmp_path: Path) -> None:
     """drift_10, seed 5: the inspection route starts metres off the pipe and only the side-scan
     can pull it over. A leash of the side-scan to the planned route, before the camera had seen
@@ -196,6 +197,7 @@ def test_at_one_percent_drift_the_side_scan_finds_the_pipe_before_the_camera_doe
     assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
 
 
+@pytest.mark.slow  # a whole mission of 1-2 h simulated: 10-20 s
 def test_a_pass_that_began_beside_the_pipe_starts_again_on_the_corrected_line(tmp_path: Path) -> None:
     """drift_10, seed 1: after an hour at 1 % drift the route's first metres lie 4 m beside the
     pipe, outside the camera's ±2.8 m. The side-scan corrects the route at the pipe's first
@@ -213,6 +215,7 @@ def test_a_pass_that_began_beside_the_pipe_starts_again_on_the_corrected_line(tm
     assert m["outcome"] == "completed"
 
 
+@pytest.mark.slow  # a whole mission of 1-2 h simulated: 10-20 s
 def test_past_a_bend_the_inspection_finds_the_next_leg_with_the_side_scan(tmp_path: Path) -> None:
     """An 85-degree bend at 0.5 % drift (a random site, not one of the suite's): the leg after the
     bend was stored with another navigation error than the one before, 2.5-3 m off the route.
