@@ -41,6 +41,7 @@ class InspectionPass:
     restarts: int = 0
     weaves: int = 0  # camera sweeps across the route where the pipe was lost from view
     extends: int = 0  # times the pass followed the pipe on past the route's end (the camera still saw it)
+    turnabouts: int = 0  # sharp bends flown past and come back to along the next leg
 
     @property
     def route_m(self) -> float:

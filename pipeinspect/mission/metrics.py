@@ -263,6 +263,7 @@ def inspection_passes(passes: Sequence[Any], current: tuple[float, float] = (0.0
             "restarts": p.restarts,
             "weaves": p.weaves,
             "extends": p.extends,
+            "turnabouts": p.turnabouts,
         })
     done = [r for r in rows if r["pass_s"] is not None]
 

@@ -239,6 +239,39 @@ def test_past_a_bend_the_inspection_finds_the_next_leg_with_the_side_scan(tmp_pa
     assert sum(p["restarts"] for p in m["inspection_passes"]) >= 1
 
 
+def test_a_sharp_bend_is_flown_past_and_come_back_to() -> None:
+    from pipeinspect.mission.behaviours.actions import _until_turnabout
+
+    leg1 = [(0.0, 10.0 * i) for i in range(31)]  # 300 m east
+    leg2 = [(10.0 * i, 300.0 + 3.0 * i) for i in range(1, 21)]  # then about north: a 73-degree turn
+    head, rest = _until_turnabout(leg1 + leg2, 0.0, math.radians(45.0), 12.0)
+    assert head[:-1] == leg1 and head[-1] == pytest.approx((0.0, 312.0))  # on past the bend
+    assert rest == leg1[-1:] + leg2  # the next leg from the bend
+    gentle = leg1 + [(3.0 * i, 300.0 + 10.0 * i) for i in range(1, 21)]  # a 17-degree turn is turned on the route
+    assert _until_turnabout(gentle, 0.0, math.radians(45.0), 12.0) == (gentle, [])
+
+
+@pytest.mark.slow  # a whole mission, 70 min simulated: ~10 s
+def test_both_sides_of_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
+    """Random hard site 112 (an 84-degree bend at 0.6 % drift): turned on the route, the bend was
+    cut, 3-4 m inside the corner, and the pipe's 16 m around it were never imaged (0.951)."""
+    sc = scenario(
+        origin={"lat": 2.1701564374329436, "lon": 116.48311153636308},
+        seabed={"kind": "constant", "depth": 51.8},
+        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [148.7, -177.8], [62.2, -268.2]], "diameter": 0.7,
+                    "buried": [{"start": 182.4, "end": 199.6, "burial": 1.0}]}],
+        survey_area={"north": 327.0, "east": -279.0, "bearing": 114.6, "length": 509.8, "width": 356.2},
+        current={"north": 0.282, "east": -0.095},
+        vehicle={"start": [351.9, -333.6], "start_heading": 114.6,
+                 "navigation": {"drift_fraction": 0.006, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0, "pipelines": "first"},
+    )
+    m = run(sc, tmp_path, seed=1)
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
+    assert sum(p["turnabouts"] for p in m["inspection_passes"]) == 1
+
+
 def test_a_route_bend_is_found_once_at_its_vertex() -> None:
     from pipeinspect.mission.behaviours.actions import _bends
 

@@ -643,6 +643,8 @@ class InspectSegments(ManeuverLeaf):
     RESTART_OFFSET = 1.8  # m: a leg's first correction this large, made within RESTART_WITHIN of its start, …
     RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the leg's first metres: fly them again
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
+    TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
+    OVERSHOOT = 12.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
     WEAVE_AFTER = 20.0  # m flown without a camera sighting (and no side-scan line) before the camera sweeps across
     WEAVE_AMPLITUDE = 4.0  # m each side of the route: with the ±2.4 m footprint, a pipe up to ~6 m off is seen
     WEAVE_WAVELENGTH = 48.0  # m along the route per sweep cycle
@@ -673,11 +675,14 @@ class InspectSegments(ManeuverLeaf):
         self._pass: InspectionPass | None = None
         self._restarted: list[tuple[float, float]] = []  # the (unshifted) leg starts flown again
         self._leg_starts: list[float] = [0.0]
+        self._bends_behind = 0
         self._corrected_at = -math.inf
         self._weave_end: float | None = None  # arc where the weave being flown ends
         self._support: list[bool] | None = None  # per SUPPORT_STEP of route: stored positions near it
         self._straight_from = 0.0  # arc where the last weave ended
         self._extends = 0  # END_EXTENDs flown past the route's end
+        self._planned: list[tuple[float, float]] = []  # the route as planned, past a turnabout too (lead-in first)
+        self._after_turnabout: list[tuple[float, float]] = []  # the legs past the sharp bend this leg ends at
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -699,6 +704,15 @@ class InspectSegments(ManeuverLeaf):
               and self.fix.wanted(tracker)):
             self.command(self.fix.popup(tracker, state, waypoints))
             self._fixing = True
+            return self.running()
+        if state is not None and self._commanded_at is not None and self.done() and self._after_turnabout:
+            # Past the sharp bend: the next leg from its start. It was stored at another time, off
+            # by another navigation error, so the camera's last line does not hold for it.
+            next_legs, self._camera_shift = self._after_turnabout, None
+            if self._pass is not None:
+                self._pass.turnabouts += 1
+            self._start(state, next_legs)
+            self._bends_behind = 1  # the leg's start is the bend: a sighting there confirms neither leg
             return self.running()
         if (state is not None and len(waypoints) >= 2 and self._commanded_at is not None and self.done()
                 and self._extend_past_end(state)):
@@ -785,7 +799,9 @@ class InspectSegments(ManeuverLeaf):
         """Command the route from its first point (shifted by the correction so far), with a
         lead-in along the first leg: the vehicle is aligned with the pipe, at camera altitude
         and crabbing into the current by the time it reaches the first end."""
-        (an, ae), (bn, be) = waypoints[0], waypoints[1]
+        # (A restart's waypoints may begin with a point twice: the leg's start, cut from the route.)
+        (an, ae) = waypoints[0]
+        (bn, be) = next((p for p in waypoints[1:] if math.dist(p, waypoints[0]) > 1.0), waypoints[-1])
         seg = math.hypot(bn - an, be - ae) or 1.0
         lead_in = self.LEAD_IN + (dive_distance(self.ctx, state) if state.depth < 2.0 else 0.0)  # after a pop-up
         sn, se = self._shift
@@ -794,9 +810,12 @@ class InspectSegments(ManeuverLeaf):
             # point: room to settle on the line after the turn, or the pipe's first metres pass unseen.
             lead_in += self.TURN_ROOM
         lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
-        self._route = [lead, *waypoints]
+        self._planned = [lead, *waypoints]
+        self._route, self._after_turnabout = _until_turnabout(self._planned, lead_in, self.TURNABOUT_TURN,
+                                                              self.OVERSHOOT)
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
+        self._bends_behind = 0  # how many of the leg starts are bends (the first one is, after a turnabout)
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
@@ -866,11 +885,14 @@ class InspectSegments(ManeuverLeaf):
             # navigation drifted since the positions were stored — and the side-scan alone finds it.)
             cam = self._leash()
             confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
+            # A leg come back to after a turnabout, not yet seen by the camera, may lie farther off
+            # than SONAR_AGREE (stored at another time than the last leg): the gate alone holds.
+            agree = self.SONAR_GATE if self._bends_behind and self._camera_progress < self._lead_in else self.SONAR_AGREE
             for d in self.get(keys.DETECTIONS) or []:
                 if d.ground_range < self.NADIR_GROUND:
                     continue  # slant ≈ altitude: a small range error moves the position metres, to the track itself
                 _, cross, dist = _project(route, (d.north, d.east), *window)
-                if (dist <= self.SONAR_GATE and abs(cross - expected) <= self.SONAR_AGREE
+                if (dist <= self.SONAR_GATE and abs(cross - expected) <= agree
                         and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH)):
                     seen.append((d.north, d.east, d.score))
         for n, e, score in seen:
@@ -890,7 +912,7 @@ class InspectSegments(ManeuverLeaf):
         itself (within BEND_CONFIRM after it) confirms neither leg."""
         if self._camera_shift is None:
             return None
-        if any(self._camera_progress - self.BEND_CONFIRM <= b <= self._progress for b in self._leg_starts[1:]):
+        if any(self._camera_progress - self.BEND_CONFIRM <= b <= self._progress for b in self._leg_starts[1 - self._bends_behind:]):
             return None
         return self._camera_shift
 
@@ -915,7 +937,7 @@ class InspectSegments(ManeuverLeaf):
         unseen = self._camera_progress < leg
         if first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and (
                 self._progress - leg <= self.RESTART_WITHIN or unseen):
-            start = _remaining(self._route, leg)[0]
+            start = _remaining(self._planned, leg)[0]
             if self._pass is not None and self._pass.restarts < self.MAX_RESTARTS and not any(
                     math.dist(start, done) < self.RESTART_WITHIN for done in self._restarted):
                 # The leg's first metres lay beside the pipe, out of the camera's view (the
@@ -926,7 +948,7 @@ class InspectSegments(ManeuverLeaf):
                 if leg <= self._lead_in:
                     self._pass.started_at = None
                 self._camera_shift = None  # the camera confirmed another leg
-                self._start(state, _remaining(self._route, leg))
+                self._start(state, _remaining(self._planned, leg))
                 return
         self._issue(state, self._progress + 3.0)
 
@@ -1078,6 +1100,24 @@ def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chor
         else:
             out.append((a, t))
     return [a for a, _ in out]
+
+
+def _until_turnabout(route: list[tuple[float, float]], after: float, turn: float, overshoot: float,
+                     chord: float = 15.0) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """The route up to its first bend past ``after`` sharper than ``turn``, continued ``overshoot``
+    metres straight on past it; and the route from the bend on (empty: no such bend).
+
+    Turned on the route, a sharp bend is cut: the vehicle turns early and joins the next leg
+    late, metres inside the corner, and the camera (±2.8 m) misses the metres on both sides of
+    it. Flying past the bend and coming back along the next leg keeps both legs under the camera.
+    """
+    sharp = _bends(route, after, turn, chord)
+    if not sharp:
+        return route, []
+    arcs = np.concatenate([[0.0], np.cumsum([math.dist(a, b) for a, b in zip(route, route[1:], strict=False)])])
+    k = int(np.argmin(np.abs(arcs - sharp[0])))  # the bend is one of the route's points
+    approach = _remaining(route, arcs[k] - chord)[0]
+    return [*route[:k + 1], extend_line(approach, route[k], overshoot)], route[k:]
 
 
 def _turn(route: Sequence[tuple[float, float]], arc0: float, arc1: float, chord: float = 15.0) -> float:
