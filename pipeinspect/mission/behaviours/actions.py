@@ -644,7 +644,8 @@ class InspectSegments(ManeuverLeaf):
     RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the leg's first metres: fly them again
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
-    OVERSHOOT = 12.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
+    OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
+    ABOUT_ROOM = 25.0  # m more TURN_ROOM for a leg flown again or past a turnabout: the vehicle comes about ~180 degrees
     WEAVE_AFTER = 20.0  # m flown without a camera sighting (and no side-scan line) before the camera sweeps across
     WEAVE_AMPLITUDE = 4.0  # m each side of the route: with the ±2.4 m footprint, a pipe up to ~6 m off is seen
     WEAVE_WAVELENGTH = 48.0  # m along the route per sweep cycle
@@ -676,6 +677,7 @@ class InspectSegments(ManeuverLeaf):
         self._restarted: list[tuple[float, float]] = []  # the (unshifted) leg starts flown again
         self._leg_starts: list[float] = [0.0]
         self._bends_behind = 0
+        self._leg_behind: list[tuple[float, float]] = []  # after a turnabout: the leg before the bend
         self._corrected_at = -math.inf
         self._weave_end: float | None = None  # arc where the weave being flown ends
         self._support: list[bool] | None = None  # per SUPPORT_STEP of route: stored positions near it
@@ -711,8 +713,10 @@ class InspectSegments(ManeuverLeaf):
             next_legs, self._camera_shift = self._after_turnabout, None
             if self._pass is not None:
                 self._pass.turnabouts += 1
-            self._start(state, next_legs)
+            behind = self._shifted_route()[:-1]  # the leg flown, up to the bend
+            self._start(state, next_legs, again=True)
             self._bends_behind = 1  # the leg's start is the bend: a sighting there confirms neither leg
+            self._leg_behind = behind
             return self.running()
         if (state is not None and len(waypoints) >= 2 and self._commanded_at is not None and self.done()
                 and self._extend_past_end(state)):
@@ -795,7 +799,7 @@ class InspectSegments(ManeuverLeaf):
         if self._pass is not None:
             self._pass.weaves += 1
 
-    def _start(self, state: VehicleState, waypoints: list[tuple[float, float]]) -> None:
+    def _start(self, state: VehicleState, waypoints: list[tuple[float, float]], again: bool = False) -> None:
         """Command the route from its first point (shifted by the correction so far), with a
         lead-in along the first leg: the vehicle is aligned with the pipe, at camera altitude
         and crabbing into the current by the time it reaches the first end."""
@@ -808,7 +812,7 @@ class InspectSegments(ManeuverLeaf):
         if ((state.north - an - sn) * (bn - an) + (state.east - ae - se) * (be - ae)) / seg > -lead_in:
             # Coming from beside or beyond the first end, the vehicle turns about at the lead
             # point: room to settle on the line after the turn, or the pipe's first metres pass unseen.
-            lead_in += self.TURN_ROOM
+            lead_in += self.TURN_ROOM + (self.ABOUT_ROOM if again else 0.0)
         lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
         self._planned = [lead, *waypoints]
         self._route, self._after_turnabout = _until_turnabout(self._planned, lead_in, self.TURNABOUT_TURN,
@@ -816,6 +820,7 @@ class InspectSegments(ManeuverLeaf):
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._bends_behind = 0  # how many of the leg starts are bends (the first one is, after a turnabout)
+        self._leg_behind = []  # … and the leg before it
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
@@ -892,6 +897,8 @@ class InspectSegments(ManeuverLeaf):
                 if d.ground_range < self.NADIR_GROUND:
                     continue  # slant ≈ altitude: a small range error moves the position metres, to the track itself
                 _, cross, dist = _project(route, (d.north, d.east), *window)
+                if self._leg_behind and _project(self._leg_behind, (d.north, d.east))[2] < dist:
+                    continue  # the leg before the bend, seen from this one's start
                 if (dist <= self.SONAR_GATE and abs(cross - expected) <= agree
                         and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH)):
                     seen.append((d.north, d.east, d.score))
@@ -948,7 +955,7 @@ class InspectSegments(ManeuverLeaf):
                 if leg <= self._lead_in:
                     self._pass.started_at = None
                 self._camera_shift = None  # the camera confirmed another leg
-                self._start(state, _remaining(self._planned, leg))
+                self._start(state, _remaining(self._planned, leg), again=True)
                 return
         self._issue(state, self._progress + 3.0)
 
