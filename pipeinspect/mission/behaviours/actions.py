@@ -614,7 +614,9 @@ class InspectSegments(ManeuverLeaf):
     corrected pipe position. When a leg's first correction is large and comes within its first
     metres (at the route's start or past a bend), those metres lay beside the pipe, out of the
     camera's view: the leg is flown again from its start on the corrected line (at most
-    MAX_RESTARTS a pass). Where the camera lost the pipe on ground the side-scan had mapped and
+    MAX_RESTARTS a pass). A bend sharper than TURNABOUT_TURN is not turned on the route (the turn
+    cuts the corner, out of the camera's view): the leg is flown OVERSHOOT past it and the next
+    leg from its start, after a lead-in. Where the camera lost the pipe on ground the side-scan had mapped and
     no side-scan line comes, the pass sweeps the camera across the route. First, when wanted, a GPS pop-up on the route's approach
     (:class:`NavigationFix`) corrects the stored positions and the route is planned again. RUNNING (``status`` = m_inspect) while the path runs; SUCCESS
     with ``phase`` = end when it is done. Reads ``inspection``, ``new_detections``,
