@@ -678,7 +678,6 @@ class InspectSegments(ManeuverLeaf):
         self._pass: InspectionPass | None = None
         self._restarted: list[tuple[float, float]] = []  # the (unshifted) leg starts flown again
         self._leg_starts: list[float] = [0.0]
-        self._bends_behind = 0
         self._leg_behind: list[tuple[float, float]] = []  # after a turnabout: the leg before the bend
         self._corrected_at = -math.inf
         self._weave_end: float | None = None  # arc where the weave being flown ends
@@ -717,8 +716,7 @@ class InspectSegments(ManeuverLeaf):
                 self._pass.turnabouts += 1
             behind = self._shifted_route()[:-1]  # the leg flown, up to the bend
             self._start(state, next_legs, again=True)
-            self._bends_behind = 1  # the leg's start is the bend: a sighting there confirms neither leg
-            self._leg_behind = behind
+            self._leg_behind = behind  # the leg's start is the bend: a sighting there confirms neither leg
             return self.running()
         if (state is not None and len(waypoints) >= 2 and self._commanded_at is not None and self.done()
                 and self._extend_past_end(state)):
@@ -821,8 +819,7 @@ class InspectSegments(ManeuverLeaf):
                                                               self.OVERSHOOT)
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
-        self._bends_behind = 0  # how many of the leg starts are bends (the first one is, after a turnabout)
-        self._leg_behind = []  # … and the leg before it
+        self._leg_behind = []
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
@@ -894,7 +891,7 @@ class InspectSegments(ManeuverLeaf):
             confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
             # A leg come back to after a turnabout, not yet seen by the camera, may lie farther off
             # than SONAR_AGREE (stored at another time than the last leg): the gate alone holds.
-            agree = self.SONAR_GATE if self._bends_behind and self._camera_progress < self._lead_in else self.SONAR_AGREE
+            agree = self.SONAR_GATE if self._leg_behind and self._camera_progress < self._lead_in else self.SONAR_AGREE
             for d in self.get(keys.DETECTIONS) or []:
                 if d.ground_range < self.NADIR_GROUND:
                     continue  # slant ≈ altitude: a small range error moves the position metres, to the track itself
@@ -921,7 +918,8 @@ class InspectSegments(ManeuverLeaf):
         itself (within BEND_CONFIRM after it) confirms neither leg."""
         if self._camera_shift is None:
             return None
-        if any(self._camera_progress - self.BEND_CONFIRM <= b <= self._progress for b in self._leg_starts[1 - self._bends_behind:]):
+        bends = self._leg_starts if self._leg_behind else self._leg_starts[1:]  # after a turnabout the start is one
+        if any(self._camera_progress - self.BEND_CONFIRM <= b <= self._progress for b in bends):
             return None
         return self._camera_shift
 
