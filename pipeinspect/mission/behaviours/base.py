@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import py_trees
+from py_trees.blackboard import Blackboard
 from py_trees.common import Access, Status
 
 from pipeinspect.mission import keys
@@ -38,15 +39,32 @@ class MissionLeaf(py_trees.behaviour.Behaviour):
             self.bb.register_key(key, access=Access.READ)
         for key in self.WRITES:
             self.bb.register_key(key, access=Access.WRITE)
+        # Every leaf reads and writes the blackboard several times a tick: the storage names of its
+        # declared keys are resolved once, so that a read or a write is one dict operation (the
+        # client's checks, resolved the same way, are what these maps hold).
+        self._storage_name = {key: self._resolve(key) for key in (*self.READS, *self.WRITES)}
+        self._writable = frozenset(self.WRITES)
+
+    def _resolve(self, key: str) -> str:
+        absolute = Blackboard.absolute_name(self.bb.namespace, key)
+        return str(self.bb.remappings[absolute])
 
     def get(self, key: str, default: Any = None) -> Any:
-        try:
-            return self.bb.get(key)
-        except KeyError:  # not written yet (e.g. no vehicle report so far)
-            return default
+        """The value of a declared key (``default`` before its first write)."""
+        name = self._storage_name.get(key)
+        if name is None or Blackboard.activity_stream is not None:  # the client's path: it checks and logs
+            try:
+                return self.bb.get(key)
+            except KeyError:  # not written yet (e.g. no vehicle report so far)
+                return default
+        return Blackboard.storage.get(name, default)
 
     def set(self, key: str, value: Any) -> None:
-        self.bb.set(key, value, overwrite=True)
+        """Write a key declared in ``WRITES`` (any other raises, as the blackboard client does)."""
+        if key not in self._writable or Blackboard.activity_stream is not None:
+            self.bb.set(key, value, overwrite=True)
+            return
+        Blackboard.storage[self._storage_name[key]] = value
 
     # -- model ---------------------------------------------------------------------------
     def abstraction(self) -> LeafAbstraction:
