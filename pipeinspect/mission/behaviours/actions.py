@@ -647,6 +647,14 @@ class InspectSegments(ManeuverLeaf):
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
+    SLIDE_TURN = math.radians(12.0)  # a gentler bend is turned on the route; where the camera sees the pipe run on …
+    SLIDE_WINDOW = 25.0  # m … straight past it within this many metres of route after it (the navigation, off
+    SLIDE_AHEAD = 2.0  # m along the leg since the positions were stored, turned the vehicle early), at least this far …
+    SLIDE_ON_LINE = 1.0  # m … and this close to the leg's line …
+    SLIDE_CLEAR = 0.5  # m … and this much farther from the next leg's line, …
+    SLIDE_EVIDENCE = 2  # … this many times, the route moves on along the leg as far as the pipe was seen …
+    SLIDE_ON = 6.0  # m … and this much more (it runs on out of view: the vehicle, turning, lost it) …
+    SLIDE_MAX = 20.0  # m … but no more than this in all per bend
     ABOUT_ROOM = 25.0  # m more TURN_ROOM for a leg flown again or past a turnabout: the vehicle comes about ~180 degrees
     WEAVE_AFTER = 20.0  # m flown without a camera sighting (and no side-scan line) before the camera sweeps across
     WEAVE_AMPLITUDE = 4.0  # m each side of the route: with the ±2.4 m footprint, a pipe up to ~6 m off is seen
@@ -686,6 +694,10 @@ class InspectSegments(ManeuverLeaf):
         self._extends = 0  # END_EXTENDs flown past the route's end
         self._planned: list[tuple[float, float]] = []  # the route as planned, past a turnabout too (lead-in first)
         self._after_turnabout: list[tuple[float, float]] = []  # the legs past the sharp bend this leg ends at
+        self._slide_bends: list[float] = []  # arcs of the bends turned on the route
+        self._slide_seen: list[float] = []  # m past the bend the camera saw the pipe on the leg before it
+        self._slide_bend = 0.0  # … the bend those sightings are about
+        self._slid: dict[float, float] = {}  # m the route moved on along the leg, per bend
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -734,7 +746,9 @@ class InspectSegments(ManeuverLeaf):
             return self.running()
         seen_before = self._camera_at
         self._measure(state)
-        if self._weave_end is not None and self._camera_at > seen_before:
+        if len(self._slide_seen) >= self.SLIDE_EVIDENCE:
+            self._slide(state)
+        elif self._weave_end is not None and self._camera_at > seen_before:
             # The weave found the pipe again: back onto the line it showed (or the route, if on it).
             if self._offset is not None and abs(self._offset) >= self.MIN_SHIFT:
                 self._correct(state)
@@ -820,6 +834,7 @@ class InspectSegments(ManeuverLeaf):
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._leg_behind = []
+        self._slide_bends, self._slide_seen, self._slid = _bends(self._route, lead_in, self.SLIDE_TURN), [], {}
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
@@ -874,6 +889,7 @@ class InspectSegments(ManeuverLeaf):
         window = (self._progress - self.ABEAM_BEHIND, self._progress + self.ABEAM_AHEAD)
         for s in self.ctx.camera_sightings:
             seen.append((state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs, 1.0))
+            self._bend_evidence(route, seen[-1][:2])
             self._camera_at = self.now()
             self._camera_shift = self._shift
             self._camera_progress = self._progress
@@ -909,6 +925,44 @@ class InspectSegments(ManeuverLeaf):
             self._seen += 1
             if tracker is not None:
                 tracker.store_corrected(self.now(), n, e, self.ctx.frame.latlon(n, e), score)
+
+    def _bend_evidence(self, route: list[tuple[float, float]], p: tuple[float, float]) -> None:
+        """Note a camera sighting of the pipe on the line of the leg before a bend just turned, past
+        the bend's vertex: the navigation has run ahead along that leg since the positions were
+        stored, the vehicle turned early, and what the camera sees is the leg still (the camera's
+        cross-track corrections against the next leg would chase it sideways, out of view)."""
+        bend = next((b for b in self._slide_bends if b <= self._progress <= b + self.SLIDE_WINDOW), None)
+        if bend is None:
+            return
+        if bend != self._slide_bend:
+            self._slide_bend, self._slide_seen = bend, []
+        (vn, ve), u1, u2 = _bend_axes(route, bend)
+        dn, de = p[0] - vn, p[1] - ve
+        ahead, off = dn * u1[0] + de * u1[1], abs(de * u1[0] - dn * u1[1])
+        along_next = dn * u2[0] + de * u2[1]
+        off_next = abs(de * u2[0] - dn * u2[1]) if along_next >= 0.0 else math.hypot(dn, de)
+        if ahead >= self.SLIDE_AHEAD and off <= self.SLIDE_ON_LINE and off_next >= off + self.SLIDE_CLEAR:
+            self._slide_seen.append(ahead)
+
+    def _slide(self, state: VehicleState) -> None:
+        """Move the route on along the leg before the bend as far as the camera saw the pipe run
+        straight past it (the error is the navigation's, so the whole route moves), and fly on
+        from the vehicle's place on that leg."""
+        bend, route = self._slide_bend, self._shifted_route()
+        step = min(max(self._slide_seen) + self.SLIDE_ON, self.SLIDE_MAX - self._slid.get(bend, 0.0))
+        self._slide_seen = []
+        if step <= 0.0:
+            self._slide_bends = [b for b in self._slide_bends if b != bend]
+            return
+        self._slid[bend] = self._slid.get(bend, 0.0) + step
+        _, u1, _ = _bend_axes(route, bend)
+        self._shift = (self._shift[0] + step * u1[0], self._shift[1] + step * u1[1])
+        self._camera_shift = self._shift
+        arc = _project(self._shifted_route(), (state.north, state.east), bend - 2.0 * step - 5.0, bend + 5.0)[0]
+        self._progress = self._camera_progress = arc
+        if self._pass is not None:
+            self._pass.bend_slides += 1
+        self._issue(state, arc + 3.0)
 
     def _leash(self) -> tuple[float, float] | None:
         """The shift the side-scan is leashed to: the camera's last confirmed one, while the route
@@ -1125,6 +1179,18 @@ def _until_turnabout(route: list[tuple[float, float]], after: float, turn: float
     k = int(np.argmin(np.abs(arcs - sharp[0])))  # the bend is one of the route's points
     approach = _remaining(route, arcs[k] - chord)[0]
     return [*route[:k + 1], extend_line(approach, route[k], overshoot)], route[k:]
+
+
+def _bend_axes(route: Sequence[tuple[float, float]], arc: float, chord: float = 15.0
+               ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """The route's point at ``arc`` (a bend's vertex) and the unit directions of the ``chord``
+    metres before and after it."""
+    v, a, b = (_remaining(route, x)[0] for x in (arc, arc - chord, arc + chord))
+
+    def unit(p: tuple[float, float], q: tuple[float, float]) -> tuple[float, float]:
+        d = math.dist(p, q) or 1.0
+        return ((q[0] - p[0]) / d, (q[1] - p[1]) / d)
+    return v, unit(a, v), unit(v, b)
 
 
 def _turn(route: Sequence[tuple[float, float]], arc0: float, arc1: float, chord: float = 15.0) -> float:
