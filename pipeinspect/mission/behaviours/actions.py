@@ -647,13 +647,17 @@ class InspectSegments(ManeuverLeaf):
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
-    BEND_TURN = math.radians(12.0)  # a gentler bend is turned on the route as it is; up to TURNABOUT_TURN …
-    BEND_HOLD = 10.0  # m … the path holds the leg this far past the vertex, then rejoins the next leg …
+    BEND_TURN = math.radians(20.0)  # a gentler bend (over BEND_CHORD each side: no kink of the stored
+    BEND_CHORD = 25.0  # m positions) is turned on the route as it is; up to TURNABOUT_TURN …
+    BEND_HOLD = 6.0  # m … the path holds the leg this far past the vertex, then rejoins the next leg …
     BEND_REJOIN = 15.0  # m … this far along it, and the camera, not the navigation, says where the pipe turns:
     BEND_BEFORE, BEND_WINDOW = 20.0, 25.0  # m of route before / past the vertex in which the camera's sightings decide —
     BEND_ON_LINE = 1.0  # m … a sighting this close to one leg's line …
     BEND_CLEAR = 0.5  # m … this much farther from the other's …
     BEND_AHEAD = 2.0  # m … and this far past the vertex along it, …
+    BEND_SPAN = 0.0  # m … this far apart and lined up with that leg rather than the other, at least …
+    BEND_OFF, BEND_DOWN = 0.7, 1.0  # m (on the next leg: this far off the leg before and down the next one)
+    BEND_WITHHELD = 2  # (the first this many on the inside of the bend are no offset either: see _bend_evidence)
     BEND_EVIDENCE = 2  # … this many times: on the leg before (the navigation ran ahead along it since the positions
     BEND_ON = 6.0  # m were stored), the route moves on along the leg as far as it was seen and this much more; …
     BEND_AGREE = 1.5  # m … on the next one, the route moves along the leg to the vertex they agree on (within this across it) …
@@ -699,7 +703,7 @@ class InspectSegments(ManeuverLeaf):
         self._after_turnabout: list[tuple[float, float]] = []  # the legs past the sharp bend this leg ends at
         self._gentle: list[float] = []  # arcs of the gentle bends the camera has not decided yet
         self._bend_at = 0.0  # the bend the sightings below are about
-        self._runs_on: list[float] = []  # m past it the camera saw the pipe on the leg before it
+        self._runs_on: list[tuple[float, float]] = []  # sightings on the line of the leg before it, past its vertex
         self._turn_pts: list[tuple[float, float]] = []  # sightings on the inside of the bend, off the leg's line
         self._slid: dict[float, float] = {}  # m the route moved on along the leg, per bend
         self.ctx.camera_sightings.clear()
@@ -750,8 +754,8 @@ class InspectSegments(ManeuverLeaf):
             return self.running()
         seen_before = self._camera_at
         self._measure(state)
-        if len(self._runs_on) >= self.BEND_EVIDENCE:
-            self._slide(state)
+        if (ahead := self._runs_on_seen()) is not None:
+            self._slide(state, ahead)
         elif (delta := self._vertex_seen()) is not None:
             self._register(state, delta)
         elif self._weave_end is not None and self._camera_at > seen_before:
@@ -840,7 +844,8 @@ class InspectSegments(ManeuverLeaf):
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._leg_behind = []
-        self._gentle, self._runs_on, self._turn_pts, self._slid = _bends(self._route, lead_in, self.BEND_TURN), [], [], {}
+        self._gentle, self._runs_on, self._turn_pts, self._slid = _bends(self._route, lead_in, self.BEND_TURN,
+                                                                            self.BEND_CHORD), [], [], {}
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
@@ -966,14 +971,14 @@ class InspectSegments(ManeuverLeaf):
         along_next = d[0] * u2[0] + d[1] * u2[1]
         off_next = abs(_cross(u2, d)) if along_next >= 0.0 else math.hypot(*d)
         if ahead >= self.BEND_AHEAD and abs(left) <= self.BEND_ON_LINE and off_next >= abs(left) + self.BEND_CLEAR:
-            self._runs_on.append(ahead)
+            self._runs_on.append(p)
             return True
-        if left * turn > 0.0 and abs(left) >= self.BEND_ON_LINE:
+        if left * turn > 0.0 and abs(left) >= self.BEND_OFF:
             # Until there are enough of them to place the vertex, they are no offset either: a
             # sideways correction in between would move the route under them. If they then place
             # none (a route beside a straight pipe), the offset corrections take over.
             self._turn_pts.append(p)
-            return len(self._turn_pts) <= self.BEND_EVIDENCE
+            return len(self._turn_pts) <= self.BEND_WITHHELD
         return False
 
     def _vertex_seen(self) -> float | None:
@@ -984,20 +989,31 @@ class InspectSegments(ManeuverLeaf):
         d = δ·u1 + t·u2, lies t = cross(u1, d) / cross(u1, u2) down that leg and gives
         δ = cross(d, u2) / cross(u1, u2). Taken against the route as it is now (corrected
         sideways meanwhile), a route merely beside a straight pipe gives no one vertex."""
-        pts = self._turn_pts[-self.BEND_EVIDENCE:]
-        if len(pts) < self.BEND_EVIDENCE:
-            return None
         (vn, ve), u1, u2 = _bend_axes(self._shifted_route(), self._bend_at)
+        pts = _lined_up(self._turn_pts, u2, u1, self.BEND_SPAN, self.BEND_EVIDENCE)
+        if pts is None:
+            return None
         turn = _cross(u1, u2)
         deltas = []
         for p in pts:
             d = (p[0] - vn, p[1] - ve)
-            if _cross(u1, d) / turn < self.BEND_AHEAD:
+            if _cross(u1, d) / turn < self.BEND_DOWN:
                 return None  # too near the vertex to tell the legs apart
             deltas.append(_cross(d, u2) / turn)
         if (max(deltas) - min(deltas)) * abs(turn) > self.BEND_AGREE:
             return None
         return float(np.median(deltas))
+
+    def _runs_on_seen(self) -> float | None:
+        """How far past the bend's vertex the camera saw the pipe run on along the leg's line (m),
+        from sightings lined up with that leg; None while there are too few of them."""
+        if len(self._runs_on) < self.BEND_EVIDENCE:
+            return None
+        (vn, ve), u1, u2 = _bend_axes(self._shifted_route(), self._bend_at)
+        pts = _lined_up(self._runs_on, u1, u2, self.BEND_SPAN, self.BEND_EVIDENCE)
+        if pts is None:
+            return None
+        return max((p[0] - vn) * u1[0] + (p[1] - ve) * u1[1] for p in pts)
 
     def _register(self, state: VehicleState, delta: float) -> None:
         """The camera sees the pipe turn: the route moves ``delta`` along the leg (no farther than
@@ -1016,12 +1032,12 @@ class InspectSegments(ManeuverLeaf):
             self._pass.bend_slides += 1
         self._issue(state, self._progress + 3.0)
 
-    def _slide(self, state: VehicleState) -> None:
+    def _slide(self, state: VehicleState, ahead: float) -> None:
         """Move the route on along the leg before the bend as far as the camera saw the pipe run
         straight past it, and BEND_ON more (the error is the navigation's, so the whole route
         moves); fly on from the vehicle's place on that leg, holding it past the moved vertex."""
         bend, route = self._bend_at, self._shifted_route()
-        step = min(max(self._runs_on) + self.BEND_ON, self.BEND_SLIDE_MAX - self._slid.get(bend, 0.0))
+        step = min(ahead + self.BEND_ON, self.BEND_SLIDE_MAX - self._slid.get(bend, 0.0))
         self._runs_on, self._turn_pts = [], []
         if step <= 0.0:  # moved as far as it may: the bend is turned where the route has it
             self._gentle = [b for b in self._gentle if b != bend]
@@ -1255,6 +1271,20 @@ def _until_turnabout(route: list[tuple[float, float]], after: float, turn: float
 
 def _cross(a: tuple[float, float], b: tuple[float, float]) -> float:
     return a[0] * b[1] - a[1] * b[0]
+
+
+def _lined_up(pts: Sequence[tuple[float, float]], along: tuple[float, float], other: tuple[float, float],
+              span: float, least: int) -> list[tuple[float, float]] | None:
+    """The latest of ``pts`` back to ``span`` metres from the last (at least ``least`` of them),
+    where they run closer to direction ``along`` than to ``other``; else None."""
+    if len(pts) < least:
+        return None
+    last = pts[-1]
+    k = next((i for i in range(len(pts) - 2, -1, -1) if math.dist(pts[i], last) >= span), None)
+    if k is None or len(pts) - k < least:
+        return None
+    d = (last[0] - pts[k][0], last[1] - pts[k][1])
+    return list(pts[k:]) if abs(_cross(along, d)) < abs(_cross(other, d)) else None
 
 
 def _cut(route: Sequence[tuple[float, float]], arc0: float, arc1: float) -> list[tuple[float, float]]:
