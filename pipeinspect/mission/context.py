@@ -42,7 +42,6 @@ class InspectionPass:
     weaves: int = 0  # camera sweeps across the route where the pipe was lost from view
     extends: int = 0  # times the pass followed the pipe on past the route's end (the camera still saw it)
     turnabouts: int = 0  # sharp bends flown past and come back to along the next leg
-    bend_slides: int = 0  # times the route moved on along a leg: the camera saw the pipe run on past its bend
 
     @property
     def route_m(self) -> float:

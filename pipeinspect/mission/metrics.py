@@ -264,7 +264,6 @@ def inspection_passes(passes: Sequence[Any], current: tuple[float, float] = (0.0
             "weaves": p.weaves,
             "extends": p.extends,
             "turnabouts": p.turnabouts,
-            "bend_slides": p.bend_slides,
         })
     done = [r for r in rows if r["pass_s"] is not None]
 

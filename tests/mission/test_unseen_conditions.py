@@ -272,42 +272,6 @@ def test_both_sides_of_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
     assert sum(p["turnabouts"] for p in m["inspection_passes"]) == 1
 
 
-def gentle_bend_site() -> Any:
-    """Random hard site 0: a 32-degree bend 301 m along the pipe, 1 % drift, a 0.4 m/s current."""
-    return scenario(
-        origin={"lat": 36.356741088519726, "lon": 163.91664356179427},
-        seabed={"kind": "constant", "depth": 47.0},
-        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [-185.2, 237.3], [-200.6, 380.7]], "diameter": 0.84,
-                    "buried": [{"start": 171.7, "end": 202.5, "burial": 1.0}]}],
-        survey_area={"north": 121.4, "east": -118.6, "bearing": 90.7, "length": 623.0, "width": 436.3},
-        current={"north": 0.391, "east": 0.01},
-        vehicle={"start": [122.0, -178.6], "start_heading": 90.7,
-                 "navigation": {"drift_fraction": 0.01, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0, "pipelines": "first"},
-    )
-
-
-@pytest.mark.parametrize("seed", [4, 8, 9])
-def test_a_gentle_bend_is_turned_where_the_camera_sees_the_pipe_turn(tmp_path: Path, seed: int) -> None:
-    """Turned where the route had it, the bend was turned where the navigation, 7-10 m off along
-    the leg since the GPS fix, put it: early (seeds 4, 8) or late (seed 9), and 12-17 m of the
-    pipe past it were never imaged (0.959, 0.958, 0.972)."""
-    m = run(gentle_bend_site(), tmp_path, seed=seed)
-    assert m["outcome"] == "completed"
-    assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
-    assert sum(p["bend_slides"] for p in m["inspection_passes"]) >= 1
-
-
-def test_the_path_holds_a_gentle_bend_and_rejoins_the_next_leg() -> None:
-    from pipeinspect.mission.behaviours.actions import _bend_axes, _cut
-
-    route = [(0.0, 10.0 * i) for i in range(11)] + [(5.0 * i, 100.0 + 8.66 * i) for i in range(1, 6)]  # 30 deg
-    v, u1, u2 = _bend_axes(route, 100.0)
-    assert v == pytest.approx((0.0, 100.0)) and u1 == pytest.approx((0.0, 1.0))
-    assert u2 == pytest.approx((0.5, 0.866), abs=1e-3)
-    assert _cut(route, 15.0, 42.0) == [(0.0, 15.0), (0.0, 20.0), (0.0, 30.0), (0.0, 40.0), pytest.approx((0.0, 42.0))]
-
-
 def test_a_route_bend_is_found_once_at_its_vertex() -> None:
     from pipeinspect.mission.behaviours.actions import _bends
 

@@ -647,21 +647,6 @@ class InspectSegments(ManeuverLeaf):
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
-    BEND_TURN = math.radians(20.0)  # a gentler bend (over BEND_CHORD each side: no kink of the stored
-    BEND_CHORD = 25.0  # m positions) is turned on the route as it is; up to TURNABOUT_TURN …
-    BEND_HOLD = 6.0  # m … the path holds the leg this far past the vertex, then rejoins the next leg …
-    BEND_REJOIN = 15.0  # m … this far along it, and the camera, not the navigation, says where the pipe turns:
-    BEND_BEFORE, BEND_WINDOW = 20.0, 25.0  # m of route before / past the vertex in which the camera's sightings decide —
-    BEND_ON_LINE = 1.0  # m … a sighting this close to one leg's line …
-    BEND_CLEAR = 0.5  # m … this much farther from the other's …
-    BEND_AHEAD = 2.0  # m … and this far past the vertex along it, …
-    BEND_SPAN = 0.0  # m … this far apart and lined up with that leg rather than the other, at least …
-    BEND_OFF, BEND_DOWN = 0.7, 1.0  # m (on the next leg: this far off the leg before and down the next one)
-    BEND_WITHHELD = 2  # (the first this many on the inside of the bend are no offset either: see _bend_evidence)
-    BEND_EVIDENCE = 2  # … this many times: on the leg before (the navigation ran ahead along it since the positions
-    BEND_ON = 6.0  # m were stored), the route moves on along the leg as far as it was seen and this much more; …
-    BEND_AGREE = 1.5  # m … on the next one, the route moves along the leg to the vertex they agree on (within this across it) …
-    BEND_SLIDE_MAX = 20.0  # m … but no more than this in all per bend
     ABOUT_ROOM = 25.0  # m more TURN_ROOM for a leg flown again or past a turnabout: the vehicle comes about ~180 degrees
     WEAVE_AFTER = 20.0  # m flown without a camera sighting (and no side-scan line) before the camera sweeps across
     WEAVE_AMPLITUDE = 4.0  # m each side of the route: with the ±2.4 m footprint, a pipe up to ~6 m off is seen
@@ -701,11 +686,6 @@ class InspectSegments(ManeuverLeaf):
         self._extends = 0  # END_EXTENDs flown past the route's end
         self._planned: list[tuple[float, float]] = []  # the route as planned, past a turnabout too (lead-in first)
         self._after_turnabout: list[tuple[float, float]] = []  # the legs past the sharp bend this leg ends at
-        self._gentle: list[float] = []  # arcs of the gentle bends the camera has not decided yet
-        self._bend_at = 0.0  # the bend the sightings below are about
-        self._runs_on: list[tuple[float, float]] = []  # sightings on the line of the leg before it, past its vertex
-        self._turn_pts: list[tuple[float, float]] = []  # sightings on the inside of the bend, off the leg's line
-        self._slid: dict[float, float] = {}  # m the route moved on along the leg, per bend
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -754,11 +734,7 @@ class InspectSegments(ManeuverLeaf):
             return self.running()
         seen_before = self._camera_at
         self._measure(state)
-        if (ahead := self._runs_on_seen()) is not None:
-            self._slide(state, ahead)
-        elif (delta := self._vertex_seen()) is not None:
-            self._register(state, delta)
-        elif self._weave_end is not None and self._camera_at > seen_before:
+        if self._weave_end is not None and self._camera_at > seen_before:
             # The weave found the pipe again: back onto the line it showed (or the route, if on it).
             if self._offset is not None and abs(self._offset) >= self.MIN_SHIFT:
                 self._correct(state)
@@ -844,8 +820,6 @@ class InspectSegments(ManeuverLeaf):
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._leg_behind = []
-        self._gentle, self._runs_on, self._turn_pts, self._slid = _bends(self._route, lead_in, self.BEND_TURN,
-                                                                            self.BEND_CHORD), [], [], {}
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
@@ -857,20 +831,8 @@ class InspectSegments(ManeuverLeaf):
         self._issue(state, 0.0)
 
     def _issue(self, state: VehicleState, from_arc: float) -> None:
-        """Command the route from arc length ``from_arc`` on, shifted by the correction so far; at
-        each gentle bend ahead the path holds the leg BEND_HOLD past the vertex and rejoins the
-        next leg BEND_REJOIN along it (the camera will say where the pipe turns)."""
-        route = self._shifted_route()
-        pts: list[tuple[float, float]] = []
-        arc = from_arc
-        for bend in sorted(b for b in self._gentle if b > from_arc):
-            if bend < arc:
-                continue
-            v, u1, _ = _bend_axes(route, bend)
-            pts += _cut(route, arc, bend)
-            pts.append((v[0] + self.BEND_HOLD * u1[0], v[1] + self.BEND_HOLD * u1[1]))
-            arc = bend + self.BEND_REJOIN
-        pts += _remaining(route, arc)
+        """Command the route from arc length ``from_arc`` on, shifted by the correction so far."""
+        pts = [(n + self._shift[0], e + self._shift[1]) for n, e in _remaining(self._route, from_arc)]
         if len(pts) < 2:
             pts = [(state.north, state.east), *pts]
         self._follow(pts)
@@ -910,12 +872,8 @@ class InspectSegments(ManeuverLeaf):
         # a bend, the other leg's returns are within the gate of the other leg of the route,
         # and measured against it they said "on the line" while the vehicle flew metres off.
         window = (self._progress - self.ABEAM_BEHIND, self._progress + self.ABEAM_AHEAD)
-        self._gentle = [b for b in self._gentle if self._progress <= b + self.BEND_WINDOW]
-        deciding = self._deciding()
         for s in self.ctx.camera_sightings:
-            p = (state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs)
-            if deciding is None or not self._bend_evidence(route, deciding, p):
-                seen.append((*p, 1.0))
+            seen.append((state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs, 1.0))
             self._camera_at = self.now()
             self._camera_shift = self._shift
             self._camera_progress = self._progress
@@ -951,106 +909,6 @@ class InspectSegments(ManeuverLeaf):
             self._seen += 1
             if tracker is not None:
                 tracker.store_corrected(self.now(), n, e, self.ctx.frame.latlon(n, e), score)
-
-    def _deciding(self) -> float | None:
-        """The gentle bend the vehicle is at, whose sightings decide where the pipe turns (None: none)."""
-        return next((b for b in self._gentle if b - self.BEND_BEFORE <= self._progress <= b + self.BEND_WINDOW), None)
-
-    def _bend_evidence(self, route: list[tuple[float, float]], bend: float, p: tuple[float, float]) -> bool:
-        """Count a camera sighting near a gentle bend as the pipe turning — on the next leg past the
-        vertex, or off the leg's line on the inside of the bend before it (the navigation lags:
-        the pipe turns before the vertex) — or as the pipe running on along the leg's line past the
-        vertex (the navigation has run ahead along the leg since the positions were stored:
-        turned on the route, the vehicle would turn early and the camera lose the pipe, its
-        corrections chasing it sideways). True where the sighting is no offset from the route."""
-        if bend != self._bend_at:
-            self._bend_at, self._runs_on, self._turn_pts = bend, [], []
-        (vn, ve), u1, u2 = _bend_axes(route, bend)
-        d = (p[0] - vn, p[1] - ve)
-        ahead, left, turn = d[0] * u1[0] + d[1] * u1[1], _cross(u1, d), _cross(u1, u2)
-        along_next = d[0] * u2[0] + d[1] * u2[1]
-        off_next = abs(_cross(u2, d)) if along_next >= 0.0 else math.hypot(*d)
-        if ahead >= self.BEND_AHEAD and abs(left) <= self.BEND_ON_LINE and off_next >= abs(left) + self.BEND_CLEAR:
-            self._runs_on.append(p)
-            return True
-        if left * turn > 0.0 and abs(left) >= self.BEND_OFF:
-            # Until there are enough of them to place the vertex, they are no offset either: a
-            # sideways correction in between would move the route under them. If they then place
-            # none (a route beside a straight pipe), the offset corrections take over.
-            self._turn_pts.append(p)
-            return len(self._turn_pts) <= self.BEND_WITHHELD
-        return False
-
-    def _vertex_seen(self) -> float | None:
-        """How far along the leg the bend's vertex lies from the route's (m), where the last
-        BEND_EVIDENCE sightings on the inside of the bend agree on it; None where they do not.
-
-        A sighting d (from the route's vertex) on the next leg from a vertex moved along the leg,
-        d = δ·u1 + t·u2, lies t = cross(u1, d) / cross(u1, u2) down that leg and gives
-        δ = cross(d, u2) / cross(u1, u2). Taken against the route as it is now (corrected
-        sideways meanwhile), a route merely beside a straight pipe gives no one vertex."""
-        (vn, ve), u1, u2 = _bend_axes(self._shifted_route(), self._bend_at)
-        pts = _lined_up(self._turn_pts, u2, u1, self.BEND_SPAN, self.BEND_EVIDENCE)
-        if pts is None:
-            return None
-        turn = _cross(u1, u2)
-        deltas = []
-        for p in pts:
-            d = (p[0] - vn, p[1] - ve)
-            if _cross(u1, d) / turn < self.BEND_DOWN:
-                return None  # too near the vertex to tell the legs apart
-            deltas.append(_cross(d, u2) / turn)
-        if (max(deltas) - min(deltas)) * abs(turn) > self.BEND_AGREE:
-            return None
-        return float(np.median(deltas))
-
-    def _runs_on_seen(self) -> float | None:
-        """How far past the bend's vertex the camera saw the pipe run on along the leg's line (m),
-        from sightings lined up with that leg; None while there are too few of them."""
-        if len(self._runs_on) < self.BEND_EVIDENCE:
-            return None
-        (vn, ve), u1, u2 = _bend_axes(self._shifted_route(), self._bend_at)
-        pts = _lined_up(self._runs_on, u1, u2, self.BEND_SPAN, self.BEND_EVIDENCE)
-        if pts is None:
-            return None
-        return max((p[0] - vn) * u1[0] + (p[1] - ve) * u1[1] for p in pts)
-
-    def _register(self, state: VehicleState, delta: float) -> None:
-        """The camera sees the pipe turn: the route moves ``delta`` along the leg (no farther than
-        BEND_SLIDE_MAX) to put its vertex where the sightings on the next leg agree it is, and the
-        vehicle flies on along that leg."""
-        bend, route = self._bend_at, self._shifted_route()
-        delta = max(-self.BEND_SLIDE_MAX, min(self.BEND_SLIDE_MAX, delta))
-        self._gentle = [b for b in self._gentle if b != bend]
-        self._turn_pts, self._runs_on = [], []
-        _, u1, _ = _bend_axes(route, bend)
-        self._shift = (self._shift[0] + delta * u1[0], self._shift[1] + delta * u1[1])
-        self._camera_shift = self._shift
-        self._progress = _project(self._shifted_route(), (state.north, state.east),
-                                  bend - abs(delta) - 10.0, bend + abs(delta) + 10.0)[0]
-        if self._pass is not None and abs(delta) >= 1.0:
-            self._pass.bend_slides += 1
-        self._issue(state, self._progress + 3.0)
-
-    def _slide(self, state: VehicleState, ahead: float) -> None:
-        """Move the route on along the leg before the bend as far as the camera saw the pipe run
-        straight past it, and BEND_ON more (the error is the navigation's, so the whole route
-        moves); fly on from the vehicle's place on that leg, holding it past the moved vertex."""
-        bend, route = self._bend_at, self._shifted_route()
-        step = min(ahead + self.BEND_ON, self.BEND_SLIDE_MAX - self._slid.get(bend, 0.0))
-        self._runs_on, self._turn_pts = [], []
-        if step <= 0.0:  # moved as far as it may: the bend is turned where the route has it
-            self._gentle = [b for b in self._gentle if b != bend]
-            return
-        self._slid[bend] = self._slid.get(bend, 0.0) + step
-        _, u1, _ = _bend_axes(route, bend)
-        self._shift = (self._shift[0] + step * u1[0], self._shift[1] + step * u1[1])
-        self._camera_shift = self._shift
-        arc = _project(self._shifted_route(), (state.north, state.east), bend - 2.0 * step - 5.0, bend + 5.0)[0]
-        self._progress = self._camera_progress = arc
-        if self._pass is not None:
-            self._pass.bend_slides += 1
-        self._issue(state, arc + 3.0)
 
     def _leash(self) -> tuple[float, float] | None:
         """The shift the side-scan is leashed to: the camera's last confirmed one, while the route
@@ -1267,51 +1125,6 @@ def _until_turnabout(route: list[tuple[float, float]], after: float, turn: float
     k = int(np.argmin(np.abs(arcs - sharp[0])))  # the bend is one of the route's points
     approach = _remaining(route, arcs[k] - chord)[0]
     return [*route[:k + 1], extend_line(approach, route[k], overshoot)], route[k:]
-
-
-def _cross(a: tuple[float, float], b: tuple[float, float]) -> float:
-    return a[0] * b[1] - a[1] * b[0]
-
-
-def _lined_up(pts: Sequence[tuple[float, float]], along: tuple[float, float], other: tuple[float, float],
-              span: float, least: int) -> list[tuple[float, float]] | None:
-    """The latest of ``pts`` back to ``span`` metres from the last (at least ``least`` of them),
-    where they run closer to direction ``along`` than to ``other``; else None."""
-    if len(pts) < least:
-        return None
-    last = pts[-1]
-    k = next((i for i in range(len(pts) - 2, -1, -1) if math.dist(pts[i], last) >= span), None)
-    if k is None or len(pts) - k < least:
-        return None
-    d = (last[0] - pts[k][0], last[1] - pts[k][1])
-    return list(pts[k:]) if abs(_cross(along, d)) < abs(_cross(other, d)) else None
-
-
-def _cut(route: Sequence[tuple[float, float]], arc0: float, arc1: float) -> list[tuple[float, float]]:
-    """The route's points from arc length ``arc0`` to ``arc1`` (both ends placed exactly)."""
-    head = _remaining(route, arc0)
-    out, arc = [head[0]], arc0
-    for p in head[1:]:
-        step = math.dist(out[-1], p)
-        if arc + step >= arc1:
-            t = (arc1 - arc) / step if step > 1e-9 else 1.0
-            out.append((out[-1][0] + t * (p[0] - out[-1][0]), out[-1][1] + t * (p[1] - out[-1][1])))
-            return out
-        out.append(p)
-        arc += step
-    return out
-
-
-def _bend_axes(route: Sequence[tuple[float, float]], arc: float, chord: float = 15.0
-               ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
-    """The route's point at ``arc`` (a bend's vertex) and the unit directions of the ``chord``
-    metres before and after it."""
-    v, a, b = (_remaining(route, x)[0] for x in (arc, arc - chord, arc + chord))
-
-    def unit(p: tuple[float, float], q: tuple[float, float]) -> tuple[float, float]:
-        d = math.dist(p, q) or 1.0
-        return ((q[0] - p[0]) / d, (q[1] - p[1]) / d)
-    return v, unit(a, v), unit(v, b)
 
 
 def _turn(route: Sequence[tuple[float, float]], arc0: float, arc1: float, chord: float = 15.0) -> float:
