@@ -39,15 +39,11 @@ class MissionLeaf(py_trees.behaviour.Behaviour):
             self.bb.register_key(key, access=Access.READ)
         for key in self.WRITES:
             self.bb.register_key(key, access=Access.WRITE)
-        # Every leaf reads and writes the blackboard several times a tick: the storage names of its
-        # declared keys are resolved once, so that a read or a write is one dict operation (the
-        # client's checks, resolved the same way, are what these maps hold).
-        self._storage_name = {key: self._resolve(key) for key in (*self.READS, *self.WRITES)}
-        self._writable = frozenset(self.WRITES)
-
-    def _resolve(self, key: str) -> str:
-        absolute = Blackboard.absolute_name(self.bb.namespace, key)
-        return str(self.bb.remappings[absolute])
+        # Leaves read and write the blackboard several times a tick, and the client's checks are
+        # static (which keys, which access): they were done here, by the registration, so a
+        # declared key's read or write is one dict operation on its storage name.
+        self._storage_name = {key: str(self.bb.remappings[Blackboard.absolute_name(self.bb.namespace, key)])
+                              for key in (*self.READS, *self.WRITES)}
 
     def get(self, key: str, default: Any = None) -> Any:
         """The value of a declared key (``default`` before its first write)."""
@@ -61,7 +57,7 @@ class MissionLeaf(py_trees.behaviour.Behaviour):
 
     def set(self, key: str, value: Any) -> None:
         """Write a key declared in ``WRITES`` (any other raises, as the blackboard client does)."""
-        if key not in self._writable or Blackboard.activity_stream is not None:
+        if key not in self.WRITES or Blackboard.activity_stream is not None:
             self.bb.set(key, value, overwrite=True)
             return
         Blackboard.storage[self._storage_name[key]] = value
