@@ -3,12 +3,16 @@
 The standard families come from the tree itself (``verification.mutants.families``); the
 mutants added here are the mission's own: swapped priorities, a fail-safe without station
 keeping, an end branch that does not surface, a battery condition that never triggers (in code
-and abstraction, or in ``update()`` only), a fail-safe that does not latch. Leaves are found
-by class, so renamed nodes keep their mutants.
+and abstraction, or in ``update()`` only), a fail-safe that does not latch, and the inputs
+computed wrongly by the topics2bb leaves (a threshold off, a timeout doubled, a zone's warning
+band ignored, a gate on the phase dropped) — which the model cannot see: only the inputs' check
+(:mod:`pipeinspect.mission.input_meanings`) kills those. Leaves are found by class, so renamed
+nodes keep their mutants.
 """
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -17,6 +21,13 @@ from py_trees import composites
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import KeepStation, Surface
 from pipeinspect.mission.behaviours.conditions import FailsafeNeeded
+from pipeinspect.mission.behaviours.topics import (
+    Battery2BB,
+    Detections2BB,
+    TopicLeaf,
+    VehicleState2BB,
+    Zones2BB,
+)
 from pipeinspect.mission.verification_model import build_for_model, mission_environment
 from pipeinspect.verification.abstraction import Value
 from pipeinspect.verification.mutants import Mutant, Tree, families, patch_leaf, remove, swap_nodes
@@ -45,6 +56,66 @@ def _blind_outcomes(key: str) -> Callable[[Any, Mapping[str, Value]], Any]:
         return type(self).model_outcomes(self, {**v, key: False})
 
     return outcomes
+
+
+def _rewrite_read(cls: type[TopicLeaf], after: Callable[[Any], None]) -> Callable[[Tree], None]:
+    """The topic leaf's ``read()`` as written, then ``after(leaf)`` overwriting some of what it wrote."""
+
+    def apply(root: Tree) -> None:
+        leaf = _leaf_of(root, cls)
+        if leaf is None:
+            return
+
+        def read(self: Any) -> None:
+            cls.read(self)
+            after(self)
+
+        leaf.read = types.MethodType(read, leaf)  # type: ignore[attr-defined]
+
+    return apply
+
+
+def _battery_low_strict(leaf: Any) -> None:
+    pct = leaf.get(keys.BATTERY_PCT)
+    low = pct is not None and pct < leaf.ctx.scenario.vehicle.battery.low_percent
+    leaf.set_flag(keys.BATTERY_LOW_IN, bool(low))
+
+
+def _surfaced_at_5m(leaf: Any) -> None:
+    state = leaf.ctx.backend.estimated_state()
+    leaf.set_flag(keys.SURFACED_IN, bool(state is not None and state.depth < 5.0))
+
+
+def _link_never_stale(leaf: Any) -> None:
+    leaf.set_flag(keys.LINK_LOST_IN, bool(leaf.ctx.backend.link_lost))
+
+
+def _zone_inside_only(leaf: Any) -> None:
+    leaf.set_flag(keys.ZONE_WARNING_IN, bool(leaf.get(keys.ZONE_DISTANCE) <= 0.0))
+
+
+def _lost_after_twice_the_timeout(leaf: Any) -> None:
+    tracker, now = leaf.get(keys.TRACKER), leaf.get(keys.NOW, 0.0)
+    fresh = tracker.last_fresh_time
+    leaf.set_flag(keys.PIPE_LOST_IN, bool(fresh is None or now - fresh > 2.0 * leaf.ctx.params.lost_timeout))
+
+
+def _search_expires_in_any_phase(leaf: Any) -> None:
+    tracker, now = leaf.get(keys.TRACKER), leaf.get(keys.NOW, 0.0)
+    if tracker.lost(now):
+        leaf.set_flag(keys.SEARCH_EXPIRED_IN, bool(tracker.search_expired(now)))
+
+
+INPUT_MUTANTS = (
+    ("battery_low_strict", "batteryLow only below the low percent, not at it", Battery2BB, _battery_low_strict),
+    ("surfaced_at_5m", "surfaced already at 5 m depth", VehicleState2BB, _surfaced_at_5m),
+    ("link_never_stale", "a silent vehicle never reads as a lost link", VehicleState2BB, _link_never_stale),
+    ("zone_warning_inside_only", "the zone warning only inside the zone, not in its warning band", Zones2BB,
+     _zone_inside_only),
+    ("pipe_lost_after_twice_the_timeout", "pipeLostTimeout after twice lost_timeout", Detections2BB,
+     _lost_after_twice_the_timeout),
+    ("search_expires_in_any_phase", "searchExpired also outside tracking", Detections2BB, _search_expires_in_any_phase),
+)
 
 
 def mission_mutants() -> list[Mutant]:
@@ -77,6 +148,9 @@ def mission_mutants() -> list[Mutant]:
             if failsafe is not None and branch is not failsafe.parent and isinstance(branch, composites.Sequence) and surface is not None:
                 out.append(Mutant(f"{branch.name}_skips_surfacing", f"the '{branch.name}' branch does not surface",
                                   remove(surface.name)))
+    for name, text, cls, after in INPUT_MUTANTS:
+        if _leaf_of(root, cls) is not None:
+            out.append(Mutant(name, text, _rewrite_read(cls, after)))
     out.extend(families(root, mission_environment(), branch_root=top.name if top is not None else None))
     seen: set[str] = set()
     unique = []

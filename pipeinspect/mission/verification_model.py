@@ -21,9 +21,11 @@ from pipeinspect.geo import LocalFrame
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import NextPipe
 from pipeinspect.mission.context import MissionContext
+from pipeinspect.mission.input_meanings import MissionInputHarness, mission_input_meanings
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.verification.abstraction import EnvInput, Value, boolean_input
+from pipeinspect.verification.inputs import InputMeaning
 
 _NAMESPACES = itertools.count()
 MODEL_VARIABLES = (keys.PHASE, keys.STATUS, keys.FAILSAFE_FIRED, keys.REVERSED, keys.PIPE_LOST)
@@ -50,10 +52,13 @@ def mission_environment() -> tuple[EnvInput, ...]:
 
 
 def _scenario() -> Scenario:
+    # The zone, far from the survey area, is met only by the inputs' check, which drives the vehicle about it.
     return scenario_from_dict({
         "name": "verification",
         "origin": {"lat": 41.185, "lon": -8.7062},
         "survey_area": {"north": 0.0, "east": 0.0, "length": 200.0, "width": 200.0},
+        "restricted_zones": [{"name": "verification_zone", "polygon": [[2000.0, 2000.0], [2000.0, 2100.0], [2100.0, 2100.0], [2100.0, 2000.0]],
+                              "warning_distance": 20.0}],
     })
 
 
@@ -230,3 +235,13 @@ def conformance_subject(mutation: TreeMutation | None = None) -> tuple[
     if mutation is not None:
         mutation(root)
     return root, mission_environment(), MissionHarness(root, ctx)
+
+
+
+def input_subject(mutation: TreeMutation | None = None) -> tuple[MissionInputHarness, tuple[InputMeaning, ...]]:
+    """The harness of the topics2bb leaves of a fresh real tree (``mutation`` applied) and the
+    meanings of the inputs they write (:mod:`pipeinspect.mission.input_meanings`)."""
+    root, ctx = build_for_model(namespace=f"/mission_inputs_{next(_NAMESPACES)}")
+    if mutation is not None:
+        mutation(root)
+    return MissionInputHarness(root, ctx), mission_input_meanings(ctx)

@@ -8,10 +8,12 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from pipeinspect import resources
 
+from .code_check import check_code
 from .ltl import PropertyError
 from .model import ModelError, build_model
 from .properties import Property, load_properties, make_property, parse_properties, resolve_absent_nodes
@@ -43,9 +45,16 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help=f"function returning (root, environment[, make_tree]); default {MISSION}")
     p.add_argument("--toy", action="store_true", help="use the built-in toy mission")
     p.add_argument("--no-replay", action="store_true", help="do not replay counterexamples on the real tree")
+    p.add_argument("--code-ticks", type=int, default=2000, metavar="N",
+                   help="random ticks per leaf for the leaves-against-abstractions check and observations for the "
+                        "inputs-against-meanings check (default 2000; 0 = model checking only)")
     p.add_argument("--export-behaverify", metavar="FILE.tree",
                    help="write the tree, its leaf abstractions and the properties as a BehaVerify .tree file")
     importlib.import_module(PROBABILISTIC + "_options").configure(p)
+
+
+def _tree_module(spec: str) -> ModuleType:
+    return importlib.import_module(spec.partition(":")[0])
 
 
 def _load_tree(spec: str) -> tuple[Any, Any, Callable[[], Any] | None]:
@@ -87,10 +96,13 @@ def _properties(args: argparse.Namespace) -> list[Property]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the checks; 0 = all hold, 1 = some property is violated, 2 = error."""
+    """Run the checks; 0 = all hold, 1 = some property is violated or the code does not match
+    the model (a leaf against its abstraction, an input against its meaning), 2 = error."""
     if getattr(args, "probabilistic", False):
         return int(importlib.import_module(PROBABILISTIC).run(args))
     try:
+        if args.code_ticks < 0:
+            raise PropertyError(f"--code-ticks: expected a count >= 0, got {args.code_ticks}")
         props = _properties(args)
         root, environment, make_tree = _load_tree(_tree_spec(args))
         if args.export_behaverify:
@@ -98,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
         model = build_model(root, environment)
         props, notes = resolve_absent_nodes(props, model.layout.observables())
         report = _check(args, model, root, environment, props)
+        code = None if args.code_ticks == 0 else check_code(_tree_module(_tree_spec(args)), args.code_ticks)
     except (PropertyError, ModelError, RuntimeError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -110,10 +123,14 @@ def run(args: argparse.Namespace) -> int:
             if p["name"] in replays:
                 p["replay"] = replays[p["name"]]
         data["notes"] = notes
+        if code is not None:
+            data["code"] = code.to_json()
         print(json.dumps(data, indent=2))
     else:
         _print_table(report, replays, args.out)
-    return 0 if report.all_hold else 1
+        for line in code.lines() if code is not None else []:
+            print(line)
+    return 0 if report.all_hold and (code is None or code.ok) else 1
 
 
 def _tree_spec(args: argparse.Namespace) -> str:

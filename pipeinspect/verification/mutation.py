@@ -1,9 +1,11 @@
-"""Mutation analysis: is each mutant killed by a property (model checking) or by the conformance test?
+"""Mutation analysis: is each mutant killed by a property (model checking), by the conformance
+test or by the inputs' check?
 
 A mutant is *killed* when a property that holds on the original tree is violated on the mutant
 (with a counterexample that replays on the mutated real tree, or is reported as a model/tree
-mismatch), or when the mutated tree's leaves do not conform to their abstractions. A mutant
-whose model cannot be built at all is killed with that error as its verdict.
+mismatch), when the mutated tree's leaves do not conform to their abstractions, or when an
+input its leaves compute does not mean what it should. A mutant whose model cannot be built at
+all is killed with that error as its verdict.
 """
 
 from __future__ import annotations
@@ -16,12 +18,14 @@ from typing import Any
 from .abstraction import Value
 from .conformance import check_tree
 from .counterexample import replay
+from .inputs import InputMeaning, check_inputs
 from .model import ModelError, build_model
 from .mutants import Mutant, Mutation
 from .properties import Property, resolve_absent_nodes
 
 Subject = Callable[[Mutation | None], tuple[Any, Any, Callable[[], Any]]]
 ConformanceSubject = Callable[[Mutation | None], tuple[Any, Any, Any]]
+InputSubject = Callable[[Mutation | None], tuple[Any, Sequence[InputMeaning]]]
 
 
 @dataclass
@@ -35,10 +39,11 @@ class CounterexampleInfo:
 @dataclass
 class KillResult:
     mutant: Mutant
-    killed_by: list[str] = field(default_factory=list)  # property names, "conformance", "model error"
+    killed_by: list[str] = field(default_factory=list)  # property names, "conformance", "inputs", "model error"
     notes: list[str] = field(default_factory=list)
     counterexamples: list[CounterexampleInfo] = field(default_factory=list)
     conformance: str = ""
+    inputs: str = ""
     seconds: float = 0.0
 
     @property
@@ -62,9 +67,11 @@ def evaluate(
     n_conformance: int = 300,
     backend: str = "storm",
     always_conformance: bool = False,
+    input_subject: InputSubject | None = None,
 ) -> KillResult:
     """Model-check ``mutant`` against ``properties`` (all hold on the original); test its leaves'
-    conformance when no property kills it (or ``always_conformance``)."""
+    conformance when no property kills it (or ``always_conformance``), then its inputs'
+    meanings when nothing has killed it yet."""
     t0 = time.perf_counter()
     res = KillResult(mutant)
     try:
@@ -99,6 +106,12 @@ def evaluate(
         if not conf.ok:
             res.killed_by.append("conformance")
             res.conformance = str(conf.first_mismatches(1)[0])
+    if input_subject is not None and (always_conformance or not res.killed_by):
+        harness, meanings = input_subject(mutant.apply)
+        inputs = check_inputs(harness, meanings, n=n_conformance * 2)
+        if not inputs.ok:
+            res.killed_by.append("inputs")
+            res.inputs = str(inputs.mismatches[0])
     res.seconds = time.perf_counter() - t0
     return res
 

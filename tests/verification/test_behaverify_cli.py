@@ -50,7 +50,9 @@ def test_cli_table_json_and_exit_codes(tmp_path: Path, capsys: pytest.CaptureFix
         code = cli.run(_args("--toy", "--json", "--backend", backend, "--property", "ok: G(batteryLow -> G batteryLow)"))
         assert code == 0
         data = json.loads(capsys.readouterr().out)
-        assert set(data) == {"backend", "states", "transitions", "seconds", "properties", "notes"}
+        assert set(data) == {"backend", "states", "transitions", "seconds", "properties", "notes", "code"}
+        # the toy offers no harness for its leaves and inputs: nothing is checked, and it says so
+        assert data["code"]["ok"] and "leaves" not in data["code"] and len(data["code"]["notes"]) == 2
         assert data["backend"] == backend and data["states"] > 0
         assert data["properties"][0]["holds"] is True and data["properties"][0]["counterexample"] is None
     assert cli.run(_args("--toy", "--property", "G(batteryLow ->")) == 2

@@ -1,6 +1,6 @@
 """The mutation suite: every mutant of the mission tree is killed by a property of
 properties/mission.ltl (model checking, counterexample replayed on the mutated real tree) or by
-the conformance test of its leaves. Prints the kill table and rate."""
+the conformance test of its leaves or by the inputs' check. Prints the kill table and rate."""
 
 from __future__ import annotations
 
@@ -8,7 +8,11 @@ import pytest
 
 from pipeinspect import resources
 from pipeinspect.mission.mutants import mission_mutants
-from pipeinspect.mission.verification_model import conformance_subject, mission_tree_and_environment
+from pipeinspect.mission.verification_model import (
+    conformance_subject,
+    input_subject,
+    mission_tree_and_environment,
+)
 from pipeinspect.verification.mutation import KillResult, evaluate, original_variables, table
 from pipeinspect.verification.properties import load_properties
 
@@ -26,7 +30,7 @@ def _evaluate(name: str, initial_values: dict[str, object]) -> KillResult:
     if name not in RESULTS:
         mutant = next(m for m in MUTANTS if m.name == name)
         RESULTS[name] = evaluate(mutant, mission_tree_and_environment, PROPS, initial_values,  # type: ignore[arg-type]
-                                 conformance_subject, n_conformance=300)
+                                 conformance_subject, n_conformance=300, input_subject=input_subject)
     return RESULTS[name]
 
 
@@ -35,7 +39,8 @@ def test_there_are_enough_mutants() -> None:
     assert len(MUTANTS) >= 12
     for required in ("swap:failsafe_trigger/detect_pipeline", "remove:stationKeepingTask", "end_skips_surfacing",
                      "battery_never_triggers", "battery_never_triggers_in_update", "failsafe_no_latch",
-                     "drop:search_timer_running", "drop:pipe_in_sight", "remove:end"):
+                     "drop:search_timer_running", "drop:pipe_in_sight", "remove:end", "battery_low_strict",
+                     "link_never_stale", "search_expires_in_any_phase"):
         assert required in names
 
 
@@ -48,11 +53,13 @@ def test_mutant_is_killed(name: str, initial_values: dict[str, object]) -> None:
         assert c.ticks >= 1 and (c.replay == "reproduced" or c.replay.startswith("mismatch: tick"))
     if r.killed_by == ["conformance"]:
         assert r.conformance.startswith("leaf '")
+    if r.killed_by == ["inputs"]:
+        assert r.inputs.startswith("input '")
 
 
 @pytest.mark.slow
 def test_kill_rate(initial_values: dict[str, object], capsys: pytest.CaptureFixture[str]) -> None:
     results = [_evaluate(m.name, initial_values) for m in MUTANTS]
     with capsys.disabled():
-        print("\nmutation suite (properties/mission.ltl + conformance):\n" + table(results))
+        print("\nmutation suite (properties/mission.ltl + conformance + inputs):\n" + table(results))
     assert all(r.killed for r in results)

@@ -1,0 +1,208 @@
+"""What the mission's inputs mean, and the harness that holds the topics2bb leaves to it.
+
+Each meaning is written here from the vehicle's raw report and the scenario, independently of
+the leaf that computes the input (:mod:`pipeinspect.mission.behaviours.topics`), so a bug in
+that leaf shows as a mismatch of :func:`pipeinspect.verification.inputs.check_inputs`. The
+pipe inputs are defined over the tracker's own record (its last fresh sighting, its search
+deadline), which is the tracker's business, not the leaf's. ``budgetShort`` is not checked: its
+meaning is the budget model itself (:func:`pipeinspect.mission.budget.budget_short`).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import py_trees
+from shapely.geometry import Point, Polygon
+
+from pipeinspect.guidance.maneuvers import ManeuverStatus
+from pipeinspect.mission import keys
+from pipeinspect.mission.context import MissionContext
+from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
+from pipeinspect.vehicle.state import VehicleState
+from pipeinspect.verification.inputs import InputMeaning
+
+SURFACED_M = 1.0  # the mission counts the vehicle as surfaced shallower than this (DESIGN.md)
+_PHASES = (keys.Phase.SEARCH, keys.Phase.SEARCH, keys.Phase.TRACK, keys.Phase.TRACK, keys.Phase.TRACK,
+           keys.Phase.INSPECT, keys.Phase.END)
+_STEPS = (0.5, 1.0, 1.0, 1.0, 2.0, 5.0, 10.0, 10.5, 30.0, 60.0)  # s: exact in binary, so gaps hit timeouts exactly
+
+
+@dataclass
+class Observation:
+    """One tick's raw inputs to the topics2bb leaves, and the tracker's record after it."""
+
+    t: float
+    fuel: float | None
+    position: tuple[float, float, float] | None  # north, east, depth of the reported state (None: no report)
+    link_lost: bool  # the backend's own verdict
+    last_report: float | None  # when a state was last reported, this tick included
+    maneuver: ManeuverStatus
+    phase: keys.Phase
+    fresh_before: float | None  # the tracker's last fresh sighting before the tick …
+    tracker: Any  # … and the tracker after it
+    lost_in_track_since: float | None  # since when the pipe has been lost, counted from its first tick lost in TRACK
+
+    def __str__(self) -> str:
+        pos = "no report" if self.position is None else "north {:.6g} east {:.6g} depth {:.10g}".format(*self.position)
+        fresh = getattr(self.tracker, "last_fresh_time", None)
+        return (f"t={self.t:g} s, fuel {self.fuel!r}, {pos}, backend link_lost={self.link_lost}, last report "
+                f"{self.last_report}, maneuver {self.maneuver.value}, phase {self.phase.value}, last fresh sighting "
+                f"{self.fresh_before} -> {fresh}")
+
+
+def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
+    """The meaning of every input the topics2bb leaves write (but ``budgetShort``), for ``ctx``'s scenario."""
+    sc = ctx.scenario
+    low = sc.vehicle.battery.low_percent
+    zones = [(Polygon([(e, n) for n, e in z.polygon]), z.warning_distance) for z in sc.restricted_zones]
+    p = sc.mission
+
+    def in_warning(o: Observation) -> bool:
+        if o.position is None:
+            return False
+        pt = Point(o.position[1], o.position[0])
+        return any(poly.contains(pt) or poly.exterior.distance(pt) <= warn for poly, warn in zones)
+
+    def lost(o: Observation) -> bool:
+        fresh = o.tracker.last_fresh_time
+        return fresh is None or o.t - fresh > p.lost_timeout
+
+    def expired(o: Observation) -> bool:
+        if o.phase != keys.Phase.TRACK or not lost(o) or o.lost_in_track_since is None:
+            return False
+        deadline = o.tracker.search_deadline
+        return o.t > deadline if deadline is not None else o.t - o.lost_in_track_since > p.search_timeout
+
+    def near(o: Observation) -> bool:
+        if o.position is None:
+            return False
+        target = o.tracker.standoff_point(o.position[:2])
+        return target is not None and math.dist(target, o.position[:2]) <= p.tracking_distance
+
+    return (
+        InputMeaning(keys.BATTERY_LOW_IN, f"fuel level reported and at most {low:g} %",
+                     lambda o: o.fuel is not None and o.fuel <= low),
+        InputMeaning(keys.ZONE_WARNING_IN, "a reported position inside a restricted zone or within its warning distance",
+                     in_warning),
+        InputMeaning(keys.LINK_LOST_IN, f"the backend says the link is lost, or no state report for more than "
+                     f"{ctx.stale_after:g} s", lambda o: o.link_lost or o.t - (o.last_report or 0.0) > ctx.stale_after),
+        InputMeaning(keys.SURFACED_IN, f"a reported depth shallower than {SURFACED_M:g} m",
+                     lambda o: o.position is not None and o.position[2] < SURFACED_M),
+        InputMeaning(keys.MANEUVER_DONE_IN, "the maneuver reports done", lambda o: o.maneuver is ManeuverStatus.DONE),
+        InputMeaning(keys.MANEUVER_FAILED_IN, "the maneuver reports an error",
+                     lambda o: o.maneuver is ManeuverStatus.ERROR),
+        InputMeaning(keys.PIPE_DETECTED_IN, "a detection this tick was a fresh sighting (searching or tracking)",
+                     lambda o: o.phase in (keys.Phase.SEARCH, keys.Phase.TRACK)
+                     and o.tracker.last_fresh_time == o.t and o.fresh_before != o.t),
+        InputMeaning(keys.PIPE_LOST_IN, f"no fresh sighting for more than lost_timeout ({p.lost_timeout:g} s)", lost),
+        InputMeaning(keys.SEARCH_EXPIRED_IN, f"tracking, lost, and the local search's deadline passed (or, before one, "
+                     f"search_timeout ({p.search_timeout:g} s) since first lost while tracking)", expired),
+        InputMeaning(keys.NEAR_PIPE_IN, f"a reported position within tracking_distance ({p.tracking_distance:g} m) "
+                     "of the tracker's stand-off point", near),
+    )
+
+
+class MissionInputHarness:
+    """Drives the real topics2bb leaves of a mission tree over random raw reports.
+
+    Every tick the clock advances by one of a few exact steps (so a report gap lands exactly
+    on the link timeout now and then) and the scripted backend reports: a fuel level (often
+    exactly at, or a hair either side of, the low-battery percent), a state or none, with a
+    depth about the surfaced depth and a position about the restricted zone (on its warning
+    distance exactly, inside, near, far), a maneuver status and sometimes a lost link; the
+    phase is random and detections come along a straight pipe near the vehicle. Every 150 ticks
+    the tracker starts afresh on another pipe. The scenario must have a restricted zone (the
+    first one's bounding box and warning distance place the positions).
+    """
+
+    HISTORY = 150
+
+    def __init__(self, root: py_trees.behaviour.Behaviour, ctx: MissionContext) -> None:
+        self.ctx = ctx
+        self.backend: ScriptedBackend = ctx.backend  # type: ignore[assignment]
+        self.topics = [n for n in root.iterate() if n.name == "topics2bb"]
+        if not self.topics:
+            raise ValueError("the tree has no 'topics2bb' node: nothing writes the inputs")
+        if not ctx.scenario.restricted_zones:
+            raise ValueError("the inputs' check needs a scenario with a restricted zone to drive the vehicle about")
+        zone = ctx.scenario.restricted_zones[0]
+        north, east = [p[0] for p in zone.polygon], [p[1] for p in zone.polygon]
+        self._box = (min(north), min(east), max(north), max(east))
+        self._warning = zone.warning_distance
+        ctx.overrides = {}  # the leaves compute every input themselves
+        self._store = py_trees.blackboard.Blackboard.storage
+        self._ns = ctx.namespace.rstrip("/") + "/"
+        self._ticks = 0
+        self._last_report: float | None = None
+        self._lost_since: float | None = None
+        self._pipe = (0.0, 0.0, 0.0, 0.0)  # north, east, heading, metres along it detected so far
+
+    def observe(self, rng: random.Random) -> Observation:
+        b = self.backend
+        if self._ticks % self.HISTORY == 0:
+            self._store[self._ns + keys.TRACKER] = None  # Detections2BB makes a fresh one
+            self._lost_since = None
+            n0, e0, n1, e1 = self._box
+            self._pipe = (rng.uniform(n0 - 200, n1 + 200), rng.uniform(e0 - 200, e1 + 200), rng.uniform(-math.pi, math.pi), 0.0)
+        self._ticks += 1
+        b.advance(rng.choice(_STEPS))
+        low = self.ctx.scenario.vehicle.battery.low_percent
+        b.fuel = rng.choice([None, low, low + 1e-9, low - 1e-9, rng.uniform(low - 2, low + 2), rng.uniform(0, 100)])
+        b.link_lost = rng.random() < 0.05
+        b.status = rng.choice(list(ManeuverStatus))
+        position = None if rng.random() < 0.2 else self._position(rng)
+        b.state = None if position is None else VehicleState(t=b.t, north=position[0], east=position[1],
+                                                              depth=position[2], altitude=10.0)
+        if position is not None:
+            self._last_report = b.t
+        phase = rng.choice(_PHASES)
+        self._store[self._ns + keys.PHASE] = phase
+        self._detections(rng)
+        tracker = self._store.get(self._ns + keys.TRACKER)
+        fresh_before = tracker.last_fresh_time if tracker is not None else None
+        for node in self.topics:
+            for _ in node.tick():
+                pass
+        tracker = self._store[self._ns + keys.TRACKER]
+        fresh = tracker.last_fresh_time
+        if fresh is not None and b.t - fresh <= self.ctx.scenario.mission.lost_timeout:
+            self._lost_since = None
+        elif self._lost_since is None and phase == keys.Phase.TRACK:
+            self._lost_since = b.t
+        return Observation(b.t, b.fuel, position, b.link_lost, self._last_report, b.status, phase, fresh_before,
+                           tracker, self._lost_since)
+
+    def read(self, names: Sequence[str]) -> dict[str, bool]:
+        return {k: bool(self._store.get(self._ns + k, False)) for k in names}
+
+    def _position(self, rng: random.Random) -> tuple[float, float, float]:
+        depth = rng.choice([0.0, SURFACED_M, SURFACED_M - 1e-9, SURFACED_M + 1e-9, rng.uniform(0, 3), rng.uniform(0, 50)])
+        n0, e0, n1, e1 = self._box
+        k = rng.random()
+        if k < 0.3:  # exactly on the warning distance beyond the box's north or west edge
+            if rng.random() < 0.5:
+                return (n1 + self._warning, rng.uniform(e0, e1), depth)
+            return (rng.uniform(n0, n1), e0 - self._warning, depth)
+        if k < 0.8:  # about the zone: inside, in the warning band, outside it
+            return (rng.uniform(n0 - 60, n1 + 60), rng.uniform(e0 - 60, e1 + 60), depth)
+        north, east, heading, along = self._pipe  # near the pipe being detected
+        return (north + along * math.cos(heading) + rng.uniform(-40, 40),
+                east + along * math.sin(heading) + rng.uniform(-40, 40), depth)
+
+    def _detections(self, rng: random.Random) -> None:
+        if rng.random() > 0.5:
+            return
+        north, east, heading, along = self._pipe
+        det = self.ctx.detections
+        assert isinstance(det, ScriptedDetections)
+        for _ in range(rng.randrange(1, 4)):
+            along += rng.uniform(2.0, 12.0)
+            side = rng.gauss(0.0, 0.5)
+            det.push(self.backend.t, north + along * math.cos(heading) - side * math.sin(heading),
+                     east + along * math.sin(heading) + side * math.cos(heading))
+        self._pipe = (north, east, heading, along)

@@ -1,0 +1,79 @@
+"""The code against the model: what ``pipeinspect verify`` checks beside the properties.
+
+A verdict of the model checker is about the abstractions; it carries over to the tree only if
+every leaf's ``update()`` does what its abstraction lists (:mod:`.conformance`) and every
+input means what the properties take it to mean (:mod:`.inputs`). A tree module offers the
+harnesses for that as ``conformance_subject()`` and ``input_subject()`` (the mission's are in
+:mod:`pipeinspect.mission.verification_model`); a tree without them is not checked, and the
+report says so.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any
+
+from .conformance import ConformanceReport, check_tree
+from .inputs import InputReport, check_inputs
+
+
+@dataclass
+class CodeReport:
+    leaves: ConformanceReport | None
+    inputs: InputReport | None
+    seconds: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return (self.leaves is None or self.leaves.ok) and (self.inputs is None or self.inputs.ok)
+
+    def lines(self) -> list[str]:
+        out = []
+        if self.leaves is not None:
+            bad = [r.leaf for r in self.leaves.leaves if r.mismatches]
+            out.append(f"leaves against their abstractions: {len(self.leaves.leaves)} leaves, {self.leaves.ticks} ticks: "
+                       + ("all conform" if not bad else f"DO NOT CONFORM: {', '.join(bad)}"))
+            out += [f"  {m}" for m in self.leaves.first_mismatches(3)]
+        if self.inputs is not None:
+            keys = sorted({m.key for m in self.inputs.mismatches})
+            out.append(f"inputs against their meanings: {len(self.inputs.true_counts)} inputs, {self.inputs.ticks} ticks: "
+                       + ("all as meant" if not keys else f"WRONG: {', '.join(keys)}"))
+            out += [f"  {m}" for m in self.inputs.mismatches[:3]]
+        return out + [f"note: {n}" for n in self.notes]
+
+    def to_json(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"ok": self.ok, "seconds": round(self.seconds, 3), "notes": self.notes}
+        if self.leaves is not None:
+            data["leaves"] = {"ok": self.leaves.ok, "leaves": len(self.leaves.leaves), "ticks": self.leaves.ticks,
+                              "mismatches": [str(m) for m in self.leaves.first_mismatches(20)]}
+        if self.inputs is not None:
+            data["inputs"] = {"ok": self.inputs.ok, "inputs": sorted(self.inputs.true_counts), "ticks": self.inputs.ticks,
+                              "unexercised": self.inputs.unexercised(),
+                              "mismatches": [str(m) for m in self.inputs.mismatches]}
+        return data
+
+
+def check_code(module: ModuleType, ticks: int, seed: int = 0) -> CodeReport:
+    """Conformance (``ticks`` random ticks per leaf, after the exhaustive part) and the inputs'
+    meanings (``ticks`` observations), with the harnesses ``module`` offers."""
+    t0 = time.perf_counter()
+    notes = []
+    leaves = inputs = None
+    conformance_subject = getattr(module, "conformance_subject", None)
+    if conformance_subject is not None:
+        root, env, harness = conformance_subject()
+        leaves = check_tree(root, env, harness, n_random=ticks, seed=seed)
+    else:
+        notes.append(f"{module.__name__} has no conformance_subject(): the leaves were not checked against their abstractions")
+    input_subject = getattr(module, "input_subject", None)
+    if input_subject is not None:
+        harness, meanings = input_subject()
+        inputs = check_inputs(harness, meanings, n=ticks, seed=seed)
+        if inputs.unexercised():
+            notes.append(f"inputs whose meaning never changed in the check (weakly checked): {inputs.unexercised()}")
+    else:
+        notes.append(f"{module.__name__} has no input_subject(): the inputs were not checked against their meanings")
+    return CodeReport(leaves, inputs, time.perf_counter() - t0, notes)

@@ -1,0 +1,92 @@
+"""The inputs the topics2bb leaves compute, against what they mean; and ``pipeinspect verify``
+failing on a bug the model cannot see (a leaf's update() only, or an input computed wrongly)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from pipeinspect.mission import keys
+from pipeinspect.mission.mutants import INPUT_MUTANTS, mission_mutants
+from pipeinspect.mission.verification_model import input_subject
+from pipeinspect.verification.cli import main
+from pipeinspect.verification.inputs import check_inputs
+
+MUTANTS = {m.name: m for m in mission_mutants()}
+INPUTS_OF = {"battery_low_strict": keys.BATTERY_LOW_IN, "surfaced_at_5m": keys.SURFACED_IN,
+             "link_never_stale": keys.LINK_LOST_IN, "zone_warning_inside_only": keys.ZONE_WARNING_IN,
+             "pipe_lost_after_twice_the_timeout": keys.PIPE_LOST_IN,
+             "search_expires_in_any_phase": keys.SEARCH_EXPIRED_IN}
+
+
+def test_the_shipped_leaves_write_every_input_as_meant_and_every_meaning_is_seen_both_ways() -> None:
+    harness, meanings = input_subject()
+    report = check_inputs(harness, meanings, n=2000, seed=3)
+    assert report.ok, "\n".join(map(str, report.mismatches[:3]))
+    assert report.ticks == 2000 and not report.unexercised(), report.true_counts
+    assert {m.key for m in meanings} == set(keys.INPUT_KEYS) - {keys.BUDGET_SHORT_IN}
+
+
+@pytest.mark.parametrize("name", [n for n, *_ in INPUT_MUTANTS])
+def test_an_input_computed_wrongly_is_caught_and_named(name: str) -> None:
+    harness, meanings = input_subject(MUTANTS[name].apply)
+    report = check_inputs(harness, meanings, n=600, seed=0)
+    assert not report.ok
+    assert {m.key for m in report.mismatches} == {INPUTS_OF[name]}, [str(m) for m in report.mismatches[:2]]
+    assert str(report.mismatches[0]).startswith(f"input '{INPUTS_OF[name]}' (")
+
+
+def _tree_module(tmp_path: Path, mutant: str | None) -> str:
+    """A tree module for ``--tree``: the mission with ``mutant`` applied to every tree it hands out."""
+    module = f"mission_with_{mutant or 'no_mutant'}"  # a module name per mutant: imports are cached
+    (tmp_path / f"{module}.py").write_text(textwrap.dedent(f"""
+        from pipeinspect.mission import verification_model as vm
+        from pipeinspect.mission.mutants import mission_mutants
+
+        M = next((m.apply for m in mission_mutants() if m.name == {mutant!r}), None)
+
+        def mission_tree_and_environment():
+            return vm.mission_tree_and_environment(M)
+
+        def conformance_subject():
+            return vm.conformance_subject(M)
+
+        def input_subject():
+            return vm.input_subject(M)
+    """))
+    return f"{module}:mission_tree_and_environment"
+
+
+@pytest.mark.parametrize(("mutant", "part"), [(None, None), ("battery_never_triggers_in_update", "leaves"),
+                                              ("battery_low_strict", "inputs")])
+def test_verify_fails_when_the_code_does_not_match_the_model(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        mutant: str | None, part: str | None) -> None:
+    """Every property holds on these mutants' model (their abstractions are the original's);
+    only the code check sees the bug, and verify exits 1 naming it."""
+    monkeypatch.setattr(sys, "path", [str(tmp_path), *sys.path])
+    tree = _tree_module(tmp_path, mutant)
+    code = main(["--tree", tree, "--json", "--code-ticks", "300"])
+    data = json.loads(capsys.readouterr().out)
+    assert all(p["holds"] for p in data["properties"])
+    checked = data["code"]
+    if part is None:
+        assert code == 0 and checked["ok"] and checked["leaves"]["ok"] and checked["inputs"]["ok"]
+        return
+    assert code == 1 and not checked["ok"] and not checked[part]["ok"]
+    other = {"leaves": "inputs", "inputs": "leaves"}[part]
+    assert checked[other]["ok"]
+    first = checked[part]["mismatches"][0]
+    assert ("batteryLow=1" in first) if part == "leaves" else first.startswith("input 'batteryLow'")
+
+
+def test_code_ticks_zero_is_model_checking_only_and_a_negative_count_is_refused(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--json", "--code-ticks", "0", "--property", "G !(stationKeepingTask.active & !surfaced)"]) == 0
+    assert "code" not in json.loads(capsys.readouterr().out)
+    assert main(["--code-ticks", "-1"]) == 2
+    assert "--code-ticks: expected a count >= 0, got -1" in capsys.readouterr().err
