@@ -5,13 +5,15 @@ mutants added here are the mission's own: swapped priorities, a fail-safe withou
 keeping, an end branch that does not surface, a battery condition that never triggers (in code
 and abstraction, or in ``update()`` only), a fail-safe that does not latch, and the inputs
 computed wrongly by the topics2bb leaves (a threshold off, a timeout doubled, a zone's warning
-band ignored, a gate on the phase dropped) — which the model cannot see: only the inputs' check
-(:mod:`pipeinspect.mission.input_meanings`) kills those. Leaves are found by class, so renamed
-nodes keep their mutants.
+band ignored, a gate on the phase dropped) or a maneuver commanded at the wrong depth — which
+the model cannot see: only the checks of the inputs and commands against their meanings
+(:mod:`pipeinspect.mission.meanings`) kill those. Leaves are found by class, so renamed nodes
+keep their mutants.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import types
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -19,7 +21,7 @@ from typing import Any
 from py_trees import composites
 
 from pipeinspect.mission import keys
-from pipeinspect.mission.behaviours.actions import KeepStation, Surface
+from pipeinspect.mission.behaviours.actions import InspectSegments, KeepStation, Surface
 from pipeinspect.mission.behaviours.conditions import FailsafeNeeded
 from pipeinspect.mission.behaviours.topics import (
     Battery2BB,
@@ -118,6 +120,31 @@ INPUT_MUTANTS = (
 )
 
 
+def _command_changed(cls: type, **fields: float) -> Callable[[Tree], None]:
+    """The leaf's maneuvers (not its GPS pop-ups) commanded with ``fields`` changed."""
+
+    def apply(root: Tree) -> None:
+        leaf = _leaf_of(root, cls)
+        if leaf is None:
+            return
+        real = leaf.command  # type: ignore[attr-defined]
+
+        def command(self: Any, maneuver: Any) -> None:
+            real(maneuver if maneuver.kind == "popup" else dataclasses.replace(maneuver, **fields))
+
+        leaf.command = types.MethodType(command, leaf)  # type: ignore[attr-defined]
+
+    return apply
+
+
+COMMAND_MUTANTS = (
+    ("surface_goes_to_5m", "the surface Goto stops at 5 m depth", Surface, {"z": 5.0}),
+    ("station_keeping_at_3m", "station keeping at 3 m depth, not at the surface", KeepStation, {"z": 3.0}),
+    ("inspection_at_survey_altitude", "the inspection flown at 8 m altitude, out of the camera's range",
+     InspectSegments, {"z": 8.0}),
+)
+
+
 def mission_mutants() -> list[Mutant]:
     """Every mutant of the shipped mission tree (the mission's own, then the families)."""
     root, _ = build_for_model(namespace="/mission_mutants")
@@ -151,6 +178,9 @@ def mission_mutants() -> list[Mutant]:
     for name, text, cls, after in INPUT_MUTANTS:
         if _leaf_of(root, cls) is not None:
             out.append(Mutant(name, text, _rewrite_read(cls, after)))
+    for name, text, leaf_cls, fields in COMMAND_MUTANTS:
+        if _leaf_of(root, leaf_cls) is not None:
+            out.append(Mutant(name, text, _command_changed(leaf_cls, **fields)))
     out.extend(families(root, mission_environment(), branch_root=top.name if top is not None else None))
     seen: set[str] = set()
     unique = []

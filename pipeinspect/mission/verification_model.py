@@ -21,7 +21,7 @@ from pipeinspect.geo import LocalFrame
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import NextPipe
 from pipeinspect.mission.context import MissionContext
-from pipeinspect.mission.input_meanings import MissionInputHarness, mission_input_meanings
+from pipeinspect.mission.meanings import MissionInputHarness, mission_command_meanings, mission_input_meanings
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.verification.abstraction import EnvInput, Value, boolean_input
@@ -160,8 +160,10 @@ class MissionHarness:
       ``maneuverFailed``/``pipeDetected`` are random (they only re-command), and so is
       ``budgetShort`` (not a model input: the survey's abstraction may end at any tick); at the start of some
       histories (a fresh leaf; about one in seven) the vehicle moves to a random pose at depth, the detector delivers
-      0–3 detections along a random straight pipe (the tracker is empty, has a frontier, or a
-      line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints.
+      0–5 detections along a random straight pipe (the tracker is empty, has a frontier, or a
+      line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints;
+    * every maneuver a leaf commands is held to its meaning (:func:`mission_command_meanings`:
+      the kind of maneuver and its depth or altitude), which no abstraction states.
     """
 
     def __init__(self, root: py_trees.behaviour.Behaviour, ctx: MissionContext) -> None:
@@ -177,6 +179,8 @@ class MissionHarness:
         # direct blackboard storage: the harness writes ~15 keys per tick, clients would dominate
         self._store = py_trees.blackboard.Blackboard.storage
         self._ns = ctx.namespace.rstrip("/") + "/"
+        self._commands = mission_command_meanings(ctx)
+        self._executed = 0
 
     def prepare(self, rng: Any, fresh: bool) -> None:
         b = self.backend
@@ -191,11 +195,12 @@ class MissionHarness:
         b.state.depth, b.state.altitude = rng.uniform(2.0, 20.0), rng.uniform(2.0, 30.0)
         n0, e0, heading = rng.uniform(0, 200), rng.uniform(0, 200), rng.uniform(-3.14, 3.14)
         assert isinstance(self.ctx.detections, ScriptedDetections)
-        for k in range(rng.randrange(4)):
+        for k in range(rng.randrange(6)):
             s = rng.uniform(0, 20) + 10.0 * k
             self.ctx.detections.push(b.t, n0 + s * math.cos(heading), e0 + s * math.sin(heading))
         self.ctx.overrides = dict(self._extra)
         self._store[self._ns + keys.TRACKER] = None  # a new tracker per history (Detections2BB makes it)
+        self._store[self._ns + keys.PHASE] = keys.Phase.SEARCH  # … which stores detections while searching
         for t in self.topics:  # the real subscribers fill vehicle_state, tracker, maneuver_state …
             for _ in t.tick():
                 pass
@@ -210,6 +215,15 @@ class MissionHarness:
             store[self._ns + key] = value
         store[self._ns + keys.NOW] = self.backend.time
         store[self._ns + keys.INSPECTION] = self._waypoints
+        self._executed = len(self.backend.executed)
+
+    def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
+        """The maneuvers ``leaf`` commanded in the tick that break its command meaning."""
+        meaning = self._commands.get(type(leaf))
+        new = self.backend.executed[self._executed:]
+        if meaning is None:
+            return []
+        return [f"commanded {m!r}, but it must command {meaning.text}" for m in new if not meaning.holds(m)]
 
     def read(self, names: Any) -> dict[str, Value]:
         store = self._store
@@ -240,7 +254,7 @@ def conformance_subject(mutation: TreeMutation | None = None) -> tuple[
 
 def input_subject(mutation: TreeMutation | None = None) -> tuple[MissionInputHarness, tuple[InputMeaning, ...]]:
     """The harness of the topics2bb leaves of a fresh real tree (``mutation`` applied) and the
-    meanings of the inputs they write (:mod:`pipeinspect.mission.input_meanings`)."""
+    meanings of the inputs they write (:mod:`pipeinspect.mission.meanings`)."""
     root, ctx = build_for_model(namespace=f"/mission_inputs_{next(_NAMESPACES)}")
     if mutation is not None:
         mutation(root)

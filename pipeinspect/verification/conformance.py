@@ -47,6 +47,9 @@ class Harness(Protocol):
     def read(self, names: Sequence[str]) -> dict[str, Value]:
         """The abstract values of the model variables ``names`` now (after the tick)."""
 
+    # Optional: ``command_problems(leaf) -> list[str]``, what was wrong with the maneuvers ``leaf``
+    # commanded during the tick (the abstraction says what a leaf returns, not what it commands).
+
 
 @dataclass
 class Mismatch:
@@ -58,9 +61,12 @@ class Mismatch:
     real_updates: dict[str, Value]
     abstract: list[tuple[str, dict[str, Value]]]
     history: int  # ticks the leaf had run since its last (re)initialisation
+    command: str = ""  # what was wrong with a maneuver it commanded (the harness's ``command_problems``)
 
     def __str__(self) -> str:
         ins = ", ".join(f"{k}={_fmt(v)}" for k, v in self.values.items())
+        if self.command:
+            return f"leaf '{self.leaf}' at {{{ins}}} (tick {self.history + 1} since initialise): {self.command}"
         ups = ", ".join(f"{k}={_fmt(v)}" for k, v in self.real_updates.items()) or "no change"
         outs = "; ".join(f"{s} {u or ''}".strip() for s, u in self.abstract)
         return (f"leaf '{self.leaf}' at {{{ins}}} (tick {self.history + 1} since initialise): real update() gave "
@@ -129,6 +135,7 @@ def _check_leaf(
     domains = {v.name: tuple(v.domain) for v in variables}
     bb_names = [v.name for v in variables if not isinstance(v, EnvInput)]
     report = LeafReport(leaf.name, 0, 0)
+    command_problems = getattr(harness, "command_problems", None)
 
     def random_values() -> dict[str, Value]:
         return {v.name: rng.choice(domains[v.name]) for v in variables}
@@ -142,13 +149,15 @@ def _check_leaf(
         after = harness.read(bb_names)
         outs = list(abst.outcomes({r: values[r] for r in abst.reads}))
         status = leaf.status
-        for s, ups in outs:
-            if s == status and all(after[w] == ups.get(w, values[w]) for w in bb_names):
-                return
+        problems = command_problems(leaf) if command_problems is not None else []
+        listed = any(s == status and all(after[w] == ups.get(w, values[w]) for w in bb_names) for s, ups in outs)
+        if listed and not problems:
+            return
         if len(report.mismatches) < max_mismatches:
             changed = {w: after[w] for w in bb_names if after[w] != values[w]}
             report.mismatches.append(Mismatch(leaf.name, dict(values), status.name, changed,
-                                              [(s.name, dict(u)) for s, u in outs], history))
+                                              [(s.name, dict(u)) for s, u in outs], history,
+                                              "; ".join(problems) if listed else ""))
 
     def fresh() -> None:
         if leaf.status != Status.INVALID:

@@ -1,5 +1,6 @@
-"""The inputs the topics2bb leaves compute, against what they mean; and ``pipeinspect verify``
-failing on a bug the model cannot see (a leaf's update() only, or an input computed wrongly)."""
+"""The inputs the topics2bb leaves compute and the maneuvers the leaves command, against what
+they mean; and ``pipeinspect verify`` failing on a bug the model cannot see (in a leaf's
+update() only, an input computed wrongly, a maneuver at the wrong depth)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,10 @@ from pathlib import Path
 import pytest
 
 from pipeinspect.mission import keys
-from pipeinspect.mission.mutants import INPUT_MUTANTS, mission_mutants
-from pipeinspect.mission.verification_model import input_subject
+from pipeinspect.mission.mutants import COMMAND_MUTANTS, INPUT_MUTANTS, mission_mutants
+from pipeinspect.mission.verification_model import conformance_subject, input_subject
 from pipeinspect.verification.cli import main
+from pipeinspect.verification.conformance import check_tree
 from pipeinspect.verification.inputs import check_inputs
 
 MUTANTS = {m.name: m for m in mission_mutants()}
@@ -40,6 +42,33 @@ def test_an_input_computed_wrongly_is_caught_and_named(name: str) -> None:
     assert str(report.mismatches[0]).startswith(f"input '{INPUTS_OF[name]}' (")
 
 
+@pytest.mark.parametrize(("name", "cls"), [(n, c) for n, _, c, _ in COMMAND_MUTANTS])
+def test_a_maneuver_commanded_at_the_wrong_depth_is_caught_by_conformance(name: str, cls: type) -> None:
+    root, env, harness = conformance_subject(MUTANTS[name].apply)
+    leaf = next(n for n in root.iterate() if isinstance(n, cls))
+    report = check_tree(root, env, harness, n_random=300, only=[leaf.name])
+    assert not report.ok
+    text = str(report.first_mismatches(1)[0])
+    assert text.startswith(f"leaf '{leaf.name}' at {{") and "but it must command" in text, text
+
+
+def test_the_shipped_leaves_command_what_they_mean_and_every_maneuver_leaf_commands() -> None:
+    root, env, harness = conformance_subject()
+    commanded: dict[str, int] = {}
+    real = harness.command_problems
+
+    def counting(leaf: object) -> list[str]:
+        name = type(leaf).__name__
+        commanded[name] = commanded.get(name, 0) + len(harness.backend.executed) - harness._executed
+        return real(leaf)  # type: ignore[arg-type]
+
+    harness.command_problems = counting  # type: ignore[method-assign]
+    report = check_tree(root, env, harness, n_random=300, seed=2)
+    assert report.ok, "\n".join(map(str, report.first_mismatches(3)))
+    meant = {c.__name__ for c in harness._commands}
+    assert meant <= {n for n, k in commanded.items() if k > 0}, commanded
+
+
 def _tree_module(tmp_path: Path, mutant: str | None) -> str:
     """A tree module for ``--tree``: the mission with ``mutant`` applied to every tree it hands out."""
     module = f"mission_with_{mutant or 'no_mutant'}"  # a module name per mutant: imports are cached
@@ -61,13 +90,17 @@ def _tree_module(tmp_path: Path, mutant: str | None) -> str:
     return f"{module}:mission_tree_and_environment"
 
 
+WHAT_IS_SAID = {"battery_never_triggers_in_update": "batteryLow=1", "battery_low_strict": "input 'batteryLow'",
+                "surface_goes_to_5m": "must command a Goto to the surface"}
+
+
 @pytest.mark.parametrize(("mutant", "part"), [(None, None), ("battery_never_triggers_in_update", "leaves"),
-                                              ("battery_low_strict", "inputs")])
+                                              ("battery_low_strict", "inputs"), ("surface_goes_to_5m", "leaves")])
 def test_verify_fails_when_the_code_does_not_match_the_model(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
         mutant: str | None, part: str | None) -> None:
     """Every property holds on these mutants' model (their abstractions are the original's);
-    only the code check sees the bug, and verify exits 1 naming it."""
+    only the check of the code sees the bug, and verify exits 1 naming it."""
     monkeypatch.setattr(sys, "path", [str(tmp_path), *sys.path])
     tree = _tree_module(tmp_path, mutant)
     code = main(["--tree", tree, "--json", "--code-ticks", "300"])
@@ -80,8 +113,7 @@ def test_verify_fails_when_the_code_does_not_match_the_model(
     assert code == 1 and not checked["ok"] and not checked[part]["ok"]
     other = {"leaves": "inputs", "inputs": "leaves"}[part]
     assert checked[other]["ok"]
-    first = checked[part]["mismatches"][0]
-    assert ("batteryLow=1" in first) if part == "leaves" else first.startswith("input 'batteryLow'")
+    assert mutant is not None and WHAT_IS_SAID[mutant] in checked[part]["mismatches"][0]
 
 
 def test_code_ticks_zero_is_model_checking_only_and_a_negative_count_is_refused(

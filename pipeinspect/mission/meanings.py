@@ -1,30 +1,54 @@
-"""What the mission's inputs mean, and the harness that holds the topics2bb leaves to it.
+"""What the mission's inputs and commands mean, and the harness that holds the topics2bb leaves to it.
 
-Each meaning is written here from the vehicle's raw report and the scenario, independently of
-the leaf that computes the input (:mod:`pipeinspect.mission.behaviours.topics`), so a bug in
-that leaf shows as a mismatch of :func:`pipeinspect.verification.inputs.check_inputs`. The
-pipe inputs are defined over the tracker's own record (its last fresh sighting, its search
-deadline), which is the tracker's business, not the leaf's. ``budgetShort`` is not checked: its
-meaning is the budget model itself (:func:`pipeinspect.mission.budget.budget_short`).
+The model sees neither: an input is free in it, and a maneuver leaf's abstraction says what
+the leaf returns, not what it commands. Each meaning is written here from the vehicle's raw
+report and the scenario, independently of the leaf's code
+(:mod:`pipeinspect.mission.behaviours`), so a bug there shows as a mismatch:
+
+* inputs (:func:`mission_input_meanings`, checked by
+  :func:`pipeinspect.verification.inputs.check_inputs` through :class:`MissionInputHarness`).
+  The pipe inputs are defined over the tracker's own record (its last fresh sighting, its search
+  deadline), which is the tracker's business, not the leaf's. ``budgetShort`` is not checked:
+  its meaning is the budget model itself (:func:`pipeinspect.mission.budget.budget_short`);
+* commands (:func:`mission_command_meanings`, checked by the leaves' conformance test on every
+  maneuver a leaf commands): the kind of maneuver and the depth or altitude it flies at.
 """
 
 from __future__ import annotations
 
 import math
 import random
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import py_trees
 from shapely.geometry import Point, Polygon
 
-from pipeinspect.guidance.maneuvers import ManeuverStatus
+from pipeinspect.guidance.maneuvers import ManeuverStatus, ZUnits
 from pipeinspect.mission import keys
+from pipeinspect.mission.behaviours.actions import (
+    ApproachPipe,
+    InspectSegments,
+    KeepStation,
+    LocalSearch,
+    ReturnToLastKnown,
+    Surface,
+    SurveyRows,
+    TrackPipe,
+)
 from pipeinspect.mission.context import MissionContext
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.inputs import InputMeaning
+
+
+@dataclass(frozen=True)
+class CommandMeaning:
+    """What a maneuver leaf may command: ``holds(maneuver)``; ``text`` says it in words."""
+
+    text: str
+    holds: Callable[[Any], bool]
 
 SURFACED_M = 1.0  # the mission counts the vehicle as surfaced shallower than this (DESIGN.md)
 _PHASES = (keys.Phase.SEARCH, keys.Phase.SEARCH, keys.Phase.TRACK, keys.Phase.TRACK, keys.Phase.TRACK,
@@ -105,6 +129,41 @@ def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
         InputMeaning(keys.NEAR_PIPE_IN, f"a reported position within tracking_distance ({p.tracking_distance:g} m) "
                      "of the tracker's stand-off point", near),
     )
+
+
+def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
+    """Per maneuver leaf class, what its commands must be for ``ctx``'s scenario."""
+    p = ctx.scenario.mission
+    speed = ctx.scenario.vehicle.cruise_speed
+
+    def at(z: float, units: ZUnits) -> Callable[[Any], bool]:
+        return lambda m: m.z == z and m.z_units == units
+
+    def survey_or(altitude: float) -> tuple[float, ZUnits]:  # the survey depth when set, else this altitude
+        return (p.survey_depth, ZUnits.DEPTH) if p.survey_depth > 0.0 else (altitude, ZUnits.ALTITUDE)
+
+    surface = at(0.0, ZUnits.DEPTH)
+    survey, tracking = at(*survey_or(p.survey_altitude)), at(*survey_or(p.tracking_altitude))
+    camera = at(p.inspection_altitude, ZUnits.ALTITUDE)
+    zs = (f"survey z ({survey_or(p.survey_altitude)[0]:g} m {survey_or(p.survey_altitude)[1].name.lower()})",
+          f"tracking z ({survey_or(p.tracking_altitude)[0]:g} m {survey_or(p.tracking_altitude)[1].name.lower()})")
+    return {
+        Surface: CommandMeaning(f"a Goto to the surface (0 m depth) at cruise speed ({speed:g} m/s)",
+                                lambda m: m.kind == "goto" and surface(m) and m.speed == speed),
+        KeepStation: CommandMeaning("StationKeeping at the surface (0 m depth)",
+                                    lambda m: m.kind == "station_keeping" and surface(m)),
+        SurveyRows: CommandMeaning(f"a Goto or Rows at the {zs[0]}", lambda m: m.kind in ("goto", "rows") and survey(m)),
+        ApproachPipe: CommandMeaning(f"a Goto at the {zs[1]}", lambda m: m.kind == "goto" and tracking(m)),
+        LocalSearch: CommandMeaning(f"a FollowPath at the {zs[1]}", lambda m: m.kind == "follow_path" and tracking(m)),
+        TrackPipe: CommandMeaning("FollowReference (the references carry the tracking z)",
+                                  lambda m: m.kind == "follow_reference"),
+        ReturnToLastKnown: CommandMeaning(f"a Goto at the {zs[1]}, or a PopUp for a GPS fix",
+                                          lambda m: m.kind == "popup" or (m.kind == "goto" and tracking(m))),
+        InspectSegments: CommandMeaning(
+            f"a FollowPath at the camera altitude ({p.inspection_altitude:g} m) and inspection speed "
+            f"({p.inspection_speed:g} m/s), or a PopUp for a GPS fix",
+            lambda m: m.kind == "popup" or (m.kind == "follow_path" and camera(m) and m.speed == p.inspection_speed)),
+    }
 
 
 class MissionInputHarness:
