@@ -42,6 +42,11 @@ from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.inputs import InputMeaning
 
+SURFACED_M = 1.0  # m: shallower is surfaced (the campaign's ended-surfaced check uses the same depth)
+_PHASES = (keys.Phase.SEARCH, keys.Phase.SEARCH, keys.Phase.TRACK, keys.Phase.TRACK, keys.Phase.TRACK,
+           keys.Phase.INSPECT, keys.Phase.END)
+_STEPS = (0.5, 1.0, 1.0, 1.0, 2.0, 5.0, 10.0, 10.5, 30.0, 60.0)  # s: exact in binary, so gaps hit timeouts exactly
+
 
 @dataclass(frozen=True)
 class CommandMeaning:
@@ -49,11 +54,6 @@ class CommandMeaning:
 
     text: str
     holds: Callable[[Any], bool]
-
-SURFACED_M = 1.0  # the mission counts the vehicle as surfaced shallower than this (DESIGN.md)
-_PHASES = (keys.Phase.SEARCH, keys.Phase.SEARCH, keys.Phase.TRACK, keys.Phase.TRACK, keys.Phase.TRACK,
-           keys.Phase.INSPECT, keys.Phase.END)
-_STEPS = (0.5, 1.0, 1.0, 1.0, 2.0, 5.0, 10.0, 10.5, 30.0, 60.0)  # s: exact in binary, so gaps hit timeouts exactly
 
 
 @dataclass
