@@ -87,9 +87,7 @@ def make_replay_tree(mutation: TreeMutation | None = None) -> tuple[
     (``next_pipe``'s second outcome) is wanted or not — the scenario's ``pipelines`` policy,
     which the abstraction leaves open.
     """
-    root, ctx = build_for_model(namespace=f"/mission_replay_{next(_NAMESPACES)}")
-    if mutation is not None:
-        mutation(root)
+    root, ctx = _fresh_tree("replay", mutation)
     backend = ctx.backend
     reader = py_trees.blackboard.Client(name="replay_reader", namespace=ctx.namespace)
     for key in (*keys.INPUT_KEYS, *MODEL_VARIABLES):
@@ -220,9 +218,9 @@ class MissionHarness:
     def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
         """The maneuvers ``leaf`` commanded in the tick that break its command meaning."""
         meaning = self._commands.get(type(leaf))
-        new = self.backend.executed[self._executed:]
         if meaning is None:
             return []
+        new = self.backend.executed[self._executed:]
         return [f"commanded {m!r}, but it must command {meaning.text}" for m in new if not meaning.holds(m)]
 
     def read(self, names: Any) -> dict[str, Value]:
@@ -245,17 +243,20 @@ def _concrete(key: str, value: Value) -> Any:
 def conformance_subject(mutation: TreeMutation | None = None) -> tuple[
         py_trees.behaviour.Behaviour, tuple[EnvInput, ...], MissionHarness]:
     """A fresh real mission tree (``mutation`` applied), its environment and its harness."""
-    root, ctx = build_for_model(namespace=f"/mission_conformance_{next(_NAMESPACES)}")
-    if mutation is not None:
-        mutation(root)
+    root, ctx = _fresh_tree("conformance", mutation)
     return root, mission_environment(), MissionHarness(root, ctx)
-
 
 
 def input_subject(mutation: TreeMutation | None = None) -> tuple[MissionInputHarness, tuple[InputMeaning, ...]]:
     """The harness of the topics2bb leaves of a fresh real tree (``mutation`` applied) and the
     meanings of the inputs they write (:mod:`pipeinspect.mission.meanings`)."""
-    root, ctx = build_for_model(namespace=f"/mission_inputs_{next(_NAMESPACES)}")
+    root, ctx = _fresh_tree("inputs", mutation)
+    return MissionInputHarness(root, ctx), mission_input_meanings(ctx)
+
+
+def _fresh_tree(use: str, mutation: TreeMutation | None) -> tuple[py_trees.behaviour.Behaviour, MissionContext]:
+    """A real mission tree in a blackboard namespace of its own, ``mutation`` applied."""
+    root, ctx = build_for_model(namespace=f"/mission_{use}_{next(_NAMESPACES)}")
     if mutation is not None:
         mutation(root)
-    return MissionInputHarness(root, ctx), mission_input_meanings(ctx)
+    return root, ctx

@@ -54,15 +54,16 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def _tree_module(spec: str) -> ModuleType:
-    return importlib.import_module(spec.partition(":")[0])
+    module_name = spec.partition(":")[0]
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as err:
+        raise ModelError(f"cannot import '{module_name}' for the tree ({err}); use --toy or --tree MODULE:FUNCTION") from err
 
 
 def _load_tree(spec: str) -> tuple[Any, Any, Callable[[], Any] | None]:
     module_name, _, func = spec.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as err:
-        raise ModelError(f"cannot import '{module_name}' for the tree ({err}); use --toy or --tree MODULE:FUNCTION") from err
+    module = _tree_module(spec)
     fn = getattr(module, func or "mission_tree_and_environment", None)
     if fn is None:
         raise ModelError(f"module '{module_name}' has no function '{func}'")
