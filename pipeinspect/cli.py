@@ -49,7 +49,18 @@ def run_options(args: argparse.Namespace) -> RunOptions:
                       backend=args.backend, imc_host=args.imc_host, imc_port=args.imc_port,
                       imc_lockstep=args.imc_lockstep, record=record, plan=args.mission_plan, max_time=args.max_time,
                       progress=not args.quiet, live=args.live, live_port=args.live_port, realtime=args.realtime,
-                      fast=not args.reference_loop)
+                      fast=not args.reference_loop, detector_model=detector_model(args))
+
+
+def detector_model(args: argparse.Namespace) -> Path | None:
+    """``--model``, checked before any folder is made; only with ``--perception detector``."""
+    if args.detector_model is None:
+        return None
+    if args.perception != "detector":
+        raise ConfigError(f"--model: applies to --perception detector only (got --perception {args.perception})")
+    from pipeinspect.perception.detector import check_model
+
+    return check_model(args.detector_model).resolve()
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -70,7 +81,8 @@ def _run(args: argparse.Namespace) -> int:
         # A fixed plan flies the simulator alone: say so (before any folder is made) rather than drop an option.
         unsupported = [flag for flag, used in (("--backend imc", options.backend != "sim"),
                                                ("--record", bool(options.record)),
-                                               ("--plan predefined", options.plan != "adaptive")) if used]
+                                               ("--plan predefined", options.plan != "adaptive"),
+                                               ("--model", options.detector_model is not None)) if used]
         if unsupported:
             raise ConfigError(f"{args.scenario}: has a fixed 'plan:', which flies in the simulator without a tree; "
                               f"{', '.join(unsupported)} cannot apply (remove 'plan:' to fly the mission)")
@@ -120,6 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="step the vehicle from the client (needs `serve-imc --lockstep`): load-independent runs")
     run.add_argument("--perception", choices=["detector", "oracle"], default="detector",
                      help="detector: the ONNX detector on the simulated sonar; oracle: detections from the truth")
+    run.add_argument("--model", default=None, dest="detector_model",
+                     help="detector ONNX model for --perception detector (default: the packaged one; "
+                          "metrics.json names the file and its digest)")
     run.add_argument("--no-images", action="store_true", help="skip camera rendering (still computes what it sees)")
     run.add_argument("--plan", choices=["adaptive", "predefined"], default="adaptive", dest="mission_plan",
                      help="adaptive: the behaviour tree; predefined: a lawnmower over the whole area, then a Goto pass")

@@ -10,6 +10,7 @@ evaluation's state, like a campaign's: ``evaluation.json`` (the task list), ``re
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import os
@@ -66,6 +67,7 @@ class EvaluateOptions:
     run_timeout_s: float = 1800.0
     keep: str = "failed"
     progress: bool = True
+    detector_model: Path | None = None  # perception "detector": the ONNX file (None: the packaged default)
 
 
 @dataclass(frozen=True)
@@ -165,6 +167,12 @@ class Evaluation:
             raise ConfigError(f"--workers: expected at least 1 (got {opts.workers})")
         if opts.perception not in ("oracle", "detector"):
             raise ConfigError(f"--perception: expected oracle or detector (got {opts.perception!r})")
+        if opts.detector_model is not None:
+            if opts.perception != "detector":
+                raise ConfigError(f"--model: applies to --perception detector only (got --perception {opts.perception})")
+            from pipeinspect.perception.detector import check_model
+
+            opts = dataclasses.replace(opts, detector_model=check_model(opts.detector_model).resolve())
         self.opts = opts
         self.entries = load_suite(opts.suite)
         self.by_stem = {e.stem: e for e in self.entries}
@@ -173,15 +181,23 @@ class Evaluation:
 
     def _digest(self) -> str:
         blob = json.dumps({"scenarios": {e.stem: e.text for e in self.entries}, "perception": self.opts.perception,
-                           "max_time": self.opts.max_time, "seeds": self.opts.seeds, "baseline": self.opts.baseline},
-                          sort_keys=True)
+                           "max_time": self.opts.max_time, "seeds": self.opts.seeds, "baseline": self.opts.baseline,
+                           **self._model_key()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def _model_key(self) -> dict[str, Any]:
+        """The detector model's digest, where one is chosen: resuming with another model is another evaluation."""
+        if self.opts.detector_model is None:
+            return {}  # the packaged default: digests made before --model existed stay valid
+        from pipeinspect.perception.detector import model_identity
+
+        return {"detector_model": model_identity(self.opts.detector_model)}
 
     def _claim_folder(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / "evaluation.json"
         meta = {"suite": str(self.opts.suite.resolve()), "digest": self._digest(), "perception": self.opts.perception,
-                "seeds": self.opts.seeds, "max_time": self.opts.max_time,
+                "seeds": self.opts.seeds, "max_time": self.opts.max_time, **self._model_key(),
                 "tasks": [{"index": k.index, "scenario": k.stem, "plan": k.plan, "seed": k.seed} for k in self.keys]}
         if path.exists():
             old = json.loads(path.read_text())
@@ -195,7 +211,8 @@ class Evaluation:
         return RunTask(index=key.index, seed=key.seed, scenario_yaml=self.by_stem[key.stem].text, run_dir=str(run_dir),
                        perception=self.opts.perception, timeout_s=self.opts.run_timeout_s,
                        imaged_threshold=Goals().imaged_fraction, keep=self.opts.keep, plan=key.plan,
-                       max_time=self.opts.max_time)
+                       max_time=self.opts.max_time,
+                       detector_model=str(self.opts.detector_model) if self.opts.detector_model else None)
 
     def _tasks(self, todo: list[TaskKey]) -> Iterator[RunTask]:
         for key in todo:
@@ -236,6 +253,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("suite", help="folder of scenario YAML files (e.g. scenarios/suite) or one scenario")
     p.add_argument("--seeds", type=int, default=1, help="seeds 1..N per scenario")
     p.add_argument("--perception", choices=["oracle", "detector"], default="oracle")
+    p.add_argument("--model", default=None, dest="detector_model",
+                   help="detector ONNX model for --perception detector (default: the packaged one)")
     p.add_argument("--engine", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: CPU count)")
     p.add_argument("--address", default=None, help="Ray cluster address ('auto' = this node's cluster)")
@@ -261,7 +280,8 @@ def _cli(args: argparse.Namespace) -> int:
     opts = EvaluateOptions(suite=Path(args.suite), out=Path(args.out), seeds=args.seeds, perception=args.perception,
                            engine=args.engine, workers=args.workers or os.cpu_count() or 1, address=args.address,
                            max_time=args.max_time, baseline=not args.no_baseline, run_timeout_s=args.run_timeout,
-                           keep=args.keep, progress=not args.quiet)
+                           keep=args.keep, progress=not args.quiet,
+                           detector_model=Path(args.detector_model) if args.detector_model else None)
     previous = signal.signal(signal.SIGTERM, _stop)
     try:
         s = run_evaluation(opts)

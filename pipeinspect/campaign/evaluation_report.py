@@ -141,6 +141,7 @@ def summarise(entries: list[SuiteEntry], keys: list[TaskKey], rows: dict[int, di
     ratios = [s["time_ratio_vs_predefined"] for s in scenarios if s["time_ratio_vs_predefined"] is not None]
     return {
         "suite": str(opts.suite), "perception": opts.perception, "seeds": opts.seeds, "max_time": opts.max_time,
+        "detector_model": str(opts.detector_model) if opts.detector_model else None,
         "engine": opts.engine, "workers": opts.workers, "wall_s": round(wall, 1),
         "tasks": len(keys), "finished": len(rows), "complete": len(rows) == len(keys), "crashed": crashed,
         "runs": len(runs_all), "goal_values": asdict(goals), "goals": verdicts, "all_goals_met": all(v["met"] for v in verdicts.values()),
@@ -155,6 +156,7 @@ def _f(x: Any, digits: int = 2) -> str:
 def markdown(s: dict[str, Any]) -> str:
     lines = [f"# Evaluation of {s['suite']}", "",
              f"{s['runs']} mission runs ({s['seeds']} seed(s) per scenario, perception {s['perception']}"
+             + (f", model {s['detector_model']}" if s.get("detector_model") else "")
              + (f", max time {s['max_time']:g} s" if s["max_time"] else "") + f"), {s['finished']}/{s['tasks']} "
              f"tasks finished (baseline included), {s['crashed']} crashed, {s['wall_s']} s wall (this session).", "",
              "| goal | target | value | met |", "|---|---|---|---|"]

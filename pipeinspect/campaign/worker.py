@@ -44,11 +44,13 @@ class RunTask:
     inject: str | None = None  # test hook: "raise" or "hang" (see campaign.runner.INJECT_ENV)
     plan: str = "adaptive"  # or "predefined": the baseline plan, flown by the same run loop
     max_time: float | None = None  # simulated-time limit (s); None = the scenario's max_mission_time
+    detector_model: str | None = None  # perception "detector": the ONNX file (None: the packaged default)
 
     @property
     def reproduce(self) -> str:
         extra = (" --plan predefined" if self.plan == "predefined" else "") + (
-            f" --max-time {self.max_time:g}" if self.max_time is not None else "")
+            f" --max-time {self.max_time:g}" if self.max_time is not None else "") + (
+            f" --model {self.detector_model}" if self.detector_model else "")
         return (f"pipeinspect run {self.run_dir}/scenario.yaml --seed {self.seed} --out {self.run_dir}/reproduce "
                 f"--perception {self.perception} --no-images --quiet{extra}")
 
@@ -85,7 +87,8 @@ def execute_run(task: RunTask) -> dict[str, Any]:
             while True:
                 time.sleep(0.05)
         options = RunOptions(seed=task.seed, out=run_dir, perception=task.perception, images=False, progress=False,
-                             plots=False, plan=task.plan, max_time=task.max_time)
+                             plots=False, plan=task.plan, max_time=task.max_time,
+                             detector_model=Path(task.detector_model) if task.detector_model else None)
         mission = mission_run(scenario, options)
         mission.run()
         inspected = _inspected_fraction(mission)

@@ -32,6 +32,7 @@ class RunOptions:
     # The simulator's steps inlined (same results bit for bit); False keeps the reference loop.
     # Only for the built-in simulator without recording; anything else runs the reference loop.
     fast: bool = True
+    detector_model: Path | None = None  # --perception detector: the ONNX model (None: the packaged default)
 
     def time_limit(self, scenario: Scenario) -> float:
         """The simulated-time limit (s): ``max_time`` when given, else the scenario's mission limit."""

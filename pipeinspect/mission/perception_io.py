@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,7 @@ class SonarDetectorPerception:
     scenario: Scenario
     rng: np.random.Generator
     faults: FaultSchedule | None = None
+    model: Path | None = None  # None: the packaged default
     keep_pings: int = 1200
     pending: list[Detection] = field(default_factory=list)
     all_detections: list[Any] = field(default_factory=list)
@@ -48,7 +50,7 @@ class SonarDetectorPerception:
         texture = SeabedTexture(self.scenario.seabed, self.scenario.seabed.texture_seed)
         self.sonar = SideScanSonar(self.world, spec, texture, self.rng)
         self.history = StateHistory(maxlen=4000)
-        self.online = OnlineDetector(OnnxDetector(threads=1), spec, self.world.frame, self.history)
+        self.online = OnlineDetector(OnnxDetector(self.model, threads=1), spec, self.world.frame, self.history)
         self.period = 1.0 / min(spec.ping_rate_hz, self.sonar.max_ping_rate)
         self.next_ping = 0.0
         self.poses: list[tuple[VehicleState, VehicleState]] = []

@@ -153,7 +153,7 @@ class MissionRun:
 
         if self.opt.perception == "oracle":
             return OracleDetections(self.world, self.scenario, rng, self.faults, rate_hz=self.scenario.perception.rate_hz)
-        return SonarDetectorPerception(self.world, self.scenario, rng, self.faults)
+        return SonarDetectorPerception(self.world, self.scenario, rng, self.faults, model=self.opt.detector_model)
 
     def _make_camera(self) -> Any:
         from pipeinspect.sensors.camera import DownwardCamera

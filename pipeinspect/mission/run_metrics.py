@@ -27,6 +27,16 @@ if TYPE_CHECKING:
     from pipeinspect.mission.run import MissionRun
 
 
+def _detector_model(perception: Any) -> dict[str, str] | None:
+    """The model the run's detector loaded (None with the oracle)."""
+    online = getattr(perception, "online", None)
+    if online is None:
+        return None
+    from pipeinspect.perception.detector import model_identity  # onnxruntime: only where the detector flies
+
+    return model_identity(online.detector.path)
+
+
 def run_metrics(run: MissionRun, wall: float, ticks: int) -> dict[str, Any]:
     """The run's metrics after ``ticks`` ticks in ``wall`` seconds (the monitor's verdict included)."""
     backend, world, scenario, opt = run.backend, run.world, run.scenario, run.opt
@@ -100,6 +110,7 @@ def run_metrics(run: MissionRun, wall: float, ticks: int) -> dict[str, Any]:
         "detections": len(run.perception.all_detections),
         "ticks": ticks,
         "perception": opt.perception,
+        "detector_model": _detector_model(run.perception),
         "plan": opt.plan,
         "seed": opt.seed,
         "nav_error_end_m": round(math.hypot(est.north - truth.north, est.east - truth.east), 2) if est and truth else None,

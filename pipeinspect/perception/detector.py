@@ -16,6 +16,7 @@ Decoding here is numpy only: peaks above the score threshold → boxes → NMS.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +58,30 @@ class Detector(Protocol):
     def detect(self, tile: NDArray[np.uint8]) -> list[Box]: ...
 
     def detect_batch(self, tiles: list[NDArray[np.uint8]]) -> list[list[Box]]: ...
+
+
+def model_identity(path: str | Path | None = None) -> dict[str, str]:
+    """Which model a run flies (file and content digest), for its metrics: a run is repeatable only with it."""
+    p = Path(path) if path is not None else default_model_path()
+    digest = hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+    return {"file": str(p.resolve()), "sha256_16": digest}
+
+
+def check_model(path: str | Path, flag: str = "--model") -> Path:
+    """``path`` as a usable detector model, or a :class:`ConfigError` naming ``flag`` and what is wrong."""
+    from pipeinspect.config.errors import ConfigError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{flag} {p}: no such file (expected a pipeinspect detector ONNX file)")
+    try:
+        read_info(make_session(p, 1), p)
+    except ValueError as err:
+        raise ConfigError(f"{flag} {err}") from None
+    except Exception as err:  # noqa: BLE001 - onnxruntime's own errors (not ONNX, truncated, unknown ops)
+        raise ConfigError(f"{flag} {p}: not a loadable ONNX model ({type(err).__name__}: "
+                          f"{str(err).splitlines()[0] if str(err) else 'no detail'})") from None
+    return p
 
 
 def make_session(path: Path, threads: int) -> ort.InferenceSession:
