@@ -10,8 +10,12 @@ report and the scenario, independently of the leaf's code
   The pipe inputs are defined over the tracker's own record (its last fresh sighting, its search
   deadline), which is the tracker's business, not the leaf's. ``budgetShort`` is not checked:
   its meaning is the budget model itself (:func:`pipeinspect.mission.budget.budget_short`);
-* commands (:func:`mission_command_meanings`, checked by the leaves' conformance test on every
-  maneuver a leaf commands): the kind of maneuver and the depth or altitude it flies at.
+* commands (:func:`mission_command_meanings` and, for TrackPipe's References,
+  :func:`mission_reference_meaning`, checked by the leaves' conformance test on every maneuver a
+  leaf commands): the kind of maneuver, the depth or altitude and speed it flies at, and where it
+  goes in the situation the leaf had (:class:`Situation`). The places are bounds a correct leaf
+  keeps in flight too (``tests/verification/test_meanings_in_flight.py``): they catch a position
+  in the wrong unit, frame or order, or aimed at the wrong thing, not a path a few metres off.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import py_trees
-from shapely.geometry import Point, Polygon
+from shapely.geometry import LineString, Point, Polygon
 
 from pipeinspect.guidance.maneuvers import ManeuverStatus, ZUnits
 from pipeinspect.mission import keys
@@ -42,6 +46,7 @@ from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.inputs import InputMeaning
 
+ROUTE_REACH = 150.0  # m: an inspection path's lead-in, turnabouts and extensions stay this close to the stored route
 SURFACED_M = 1.0  # m: shallower is surfaced (the campaign's ended-surfaced check uses the same depth)
 _PHASES = (keys.Phase.SEARCH, keys.Phase.SEARCH, keys.Phase.TRACK, keys.Phase.TRACK, keys.Phase.TRACK,
            keys.Phase.INSPECT, keys.Phase.END)
@@ -49,11 +54,30 @@ _STEPS = (0.5, 1.0, 1.0, 1.0, 2.0, 5.0, 10.0, 10.5, 30.0, 60.0)  # s: exact in b
 
 
 @dataclass(frozen=True)
+class Situation:
+    """What a leaf had before it when it commanded: the reported state, the tracker and the inspection route."""
+
+    state: VehicleState | None
+    tracker: Any
+    route: Sequence[tuple[float, float]]
+    local: Callable[[float, float], tuple[float, float]]  # (lat, lon) in degrees -> (north, east) m
+
+    def place(self, m: Any) -> tuple[float, float]:
+        """Where a maneuver (IMC lat/lon in radians) is, in local metres."""
+        return self.local(math.degrees(m.lat), math.degrees(m.lon))
+
+    def path(self, m: Any) -> list[tuple[float, float]]:
+        """A FollowPath's points in local metres."""
+        n0, e0 = self.place(m)
+        return [(n0 + x, e0 + y) for x, y, _ in m.points]
+
+
+@dataclass(frozen=True)
 class CommandMeaning:
-    """What a maneuver leaf may command: ``holds(maneuver)``; ``text`` says it in words."""
+    """What a maneuver leaf may command: ``holds(maneuver, situation)``; ``text`` says it in words."""
 
     text: str
-    holds: Callable[[Any], bool]
+    holds: Callable[[Any, Situation], bool]
 
 
 @dataclass
@@ -131,10 +155,21 @@ def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
     )
 
 
+def _route_distance(route: Sequence[tuple[float, float]], p: tuple[float, float]) -> float:
+    """Distance from ``p`` to the polyline ``route`` (to its point when it has one)."""
+    if len(route) == 1:
+        return math.dist(route[0], p)
+    return float(LineString(route).distance(Point(p))) if route else math.inf
+
+
 def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
-    """Per maneuver leaf class, what its commands must be for ``ctx``'s scenario."""
-    p = ctx.scenario.mission
-    speed = ctx.scenario.vehicle.cruise_speed
+    """Per maneuver leaf class, what its commands must be for ``ctx``'s scenario: kind, z, speed and place."""
+    sc, p = ctx.scenario, ctx.scenario.mission
+    speed = sc.vehicle.cruise_speed
+    area = sc.survey_area
+    row_dir = (math.cos(math.radians(area.bearing)), math.sin(math.radians(area.bearing)))
+    # A local search's rings reach past ``local_search_reach`` by about a swath; its probe leg beyond that.
+    search_reach = p.local_search_reach + p.local_search_probe + 2.0 * sc.sensors.sidescan.range + p.standoff
 
     def at(z: float, units: ZUnits) -> Callable[[Any], bool]:
         return lambda m: m.z == z and m.z_units == units
@@ -147,23 +182,100 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
     camera = at(p.inspection_altitude, ZUnits.ALTITUDE)
     zs = (f"survey z ({survey_or(p.survey_altitude)[0]:g} m {survey_or(p.survey_altitude)[1].name.lower()})",
           f"tracking z ({survey_or(p.tracking_altitude)[0]:g} m {survey_or(p.tracking_altitude)[1].name.lower()})")
+
+    def ahead(m: Any, s: Situation) -> bool:  # straight ahead of the reported pose, as far as a climb takes
+        if s.state is None:
+            return False
+        n, e = s.place(m)
+        d = math.hypot(n - s.state.north, e - s.state.east)
+        off = abs(math.remainder(math.atan2(e - s.state.east, n - s.state.north) - s.state.psi, math.tau))
+        return 20.0 <= d <= 5000.0 and off <= math.radians(2.0)
+
+    def here(m: Any, s: Situation) -> bool:
+        return s.state is not None and math.dist(s.place(m), (s.state.north, s.state.east)) <= 2.0
+
+    def on_first_row_line(m: Any, s: Situation) -> bool:  # a row's start on the area's start edge, inside its width
+        n, e = s.place(m)
+        dn, de = n - area.north, e - area.east
+        along, across = dn * row_dir[0] + de * row_dir[1], -dn * row_dir[1] + de * row_dir[0]
+        return (abs(along) <= 1.0 and -1.0 <= across <= area.width + 1.0
+                and abs(math.remainder(m.bearing - math.radians(area.bearing), math.tau)) <= 1e-9
+                and m.length == area.length and m.hstep == p.survey_hstep and 0.0 < m.width <= area.width + 1e-9)
+
+    def to_crossing(m: Any, s: Situation) -> bool:
+        crossings = getattr(s.tracker, "crossings", None) or []
+        return any(math.dist(s.place(m), c[:2]) <= 1.0 for c in crossings)
+
+    def near_frontier(pt: tuple[float, float], s: Situation, limit: float) -> bool:
+        frontier = getattr(s.tracker, "frontier", None)
+        return frontier is not None and math.dist(pt, frontier) <= limit
+
+    def near_route(pt: tuple[float, float], s: Situation) -> bool:
+        return _route_distance(s.route, pt) <= ROUTE_REACH
+
     return {
-        Surface: CommandMeaning(f"a Goto to the surface (0 m depth) at cruise speed ({speed:g} m/s)",
-                                lambda m: m.kind == "goto" and surface(m) and m.speed == speed),
-        KeepStation: CommandMeaning("StationKeeping at the surface (0 m depth)",
-                                    lambda m: m.kind == "station_keeping" and surface(m)),
-        SurveyRows: CommandMeaning(f"a Goto or Rows at the {zs[0]}", lambda m: m.kind in ("goto", "rows") and survey(m)),
-        ApproachPipe: CommandMeaning(f"a Goto at the {zs[1]}", lambda m: m.kind == "goto" and tracking(m)),
-        LocalSearch: CommandMeaning(f"a FollowPath at the {zs[1]}", lambda m: m.kind == "follow_path" and tracking(m)),
+        Surface: CommandMeaning(
+            f"a Goto to the surface (0 m depth) at cruise speed ({speed:g} m/s), straight ahead of the vehicle "
+            "(within 2 degrees of its heading, 20 m to 5 km away)",
+            lambda m, s: m.kind == "goto" and surface(m) and m.speed == speed and ahead(m, s)),
+        KeepStation: CommandMeaning("StationKeeping at the surface (0 m depth) where the vehicle is (within 2 m)",
+                                    lambda m, s: m.kind == "station_keeping" and surface(m) and here(m, s)),
+        SurveyRows: CommandMeaning(
+            f"Rows at the {zs[0]} along the survey area's bearing ({area.bearing:g} deg, in radians), its length "
+            f"and row spacing, starting on its start edge; or a Goto at the {zs[0]} to a place the tracker saw "
+            "another pipe cross",
+            lambda m, s: survey(m) and ((m.kind == "rows" and on_first_row_line(m, s))
+                                        or (m.kind == "goto" and to_crossing(m, s)))),
+        ApproachPipe: CommandMeaning(
+            f"a Goto at the {zs[1]} beside the last fresh sighting (within the stand-off + 25 m of the tracker's "
+            "frontier)",
+            lambda m, s: m.kind == "goto" and tracking(m) and near_frontier(s.place(m), s, p.standoff + 25.0)),
+        LocalSearch: CommandMeaning(
+            f"a FollowPath at the {zs[1]} about the last fresh sighting (every point within {search_reach:g} m of "
+            "the tracker's frontier)",
+            lambda m, s: m.kind == "follow_path" and tracking(m)
+            and all(near_frontier(pt, s, search_reach) for pt in s.path(m))),
         TrackPipe: CommandMeaning("FollowReference (the references carry the tracking z)",
-                                  lambda m: m.kind == "follow_reference"),
-        ReturnToLastKnown: CommandMeaning(f"a Goto at the {zs[1]}, or a PopUp for a GPS fix",
-                                          lambda m: m.kind == "popup" or (m.kind == "goto" and tracking(m))),
+                                  lambda m, s: m.kind == "follow_reference"),
+        ReturnToLastKnown: CommandMeaning(
+            f"a Goto at the {zs[1]} to the stand-off point of the last known position (within the stand-off + 1 m "
+            "of the tracker's frontier), or a PopUp for a GPS fix where the vehicle is",
+            lambda m, s: (m.kind == "popup" and here(m, s))
+            or (m.kind == "goto" and tracking(m) and near_frontier(s.place(m), s, p.standoff + 1.0))),
         InspectSegments: CommandMeaning(
             f"a FollowPath at the camera altitude ({p.inspection_altitude:g} m) and inspection speed "
-            f"({p.inspection_speed:g} m/s), or a PopUp for a GPS fix",
-            lambda m: m.kind == "popup" or (m.kind == "follow_path" and camera(m) and m.speed == p.inspection_speed)),
+            f"({p.inspection_speed:g} m/s) along the stored route (every point within {ROUTE_REACH:g} m of it), "
+            "or a PopUp for a GPS fix on the route's approach or where the vehicle is",
+            lambda m, s: (m.kind == "popup" and (here(m, s) or near_route(s.place(m), s)))
+            or (m.kind == "follow_path" and camera(m) and m.speed == p.inspection_speed
+                and all(near_route(pt, s) for pt in s.path(m)))),
     }
+
+
+def mission_reference_meaning(ctx: MissionContext) -> CommandMeaning:
+    """What TrackPipe's streamed References must be: the tracking z and speed, at the stand-off beside the
+    tracker's pipe line, ahead of the vehicle along it by at most 50 m (at the frontier before a line)."""
+    p = ctx.scenario.mission
+    z, units = (p.survey_depth, ZUnits.DEPTH) if p.survey_depth > 0.0 else (p.tracking_altitude, ZUnits.ALTITUDE)
+
+    def placed(r: Any, s: Situation) -> bool:
+        frontier, d = getattr(s.tracker, "frontier", None), getattr(s.tracker, "direction", None)
+        if frontier is None:
+            return False
+        n, e = s.place(r)
+        if d is None:
+            return math.dist((n, e), frontier) <= p.standoff + 1.0
+        dn, de = n - frontier[0], e - frontier[1]
+        along, across = dn * d[0] + de * d[1], -dn * d[1] + de * d[0]
+        if s.state is None:
+            return abs(abs(across) - p.standoff) <= 0.5
+        vehicle = (s.state.north - frontier[0]) * d[0] + (s.state.east - frontier[1]) * d[1]
+        return abs(abs(across) - p.standoff) <= 0.5 and vehicle - 1.0 <= along <= max(vehicle, 0.0) + 50.0
+
+    return CommandMeaning(
+        f"a Reference at {z:g} m {units.name.lower()} and the tracking speed ({p.tracking_speed:g} m/s), the stand-off "
+        f"({p.standoff:g} m) beside the tracker's pipe line and at most 50 m ahead of the vehicle along it",
+        lambda r, s: r.z == z and r.z_units == units and r.speed == p.tracking_speed and placed(r, s))
 
 
 class MissionInputHarness:

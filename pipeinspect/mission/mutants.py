@@ -5,8 +5,10 @@ mutants added here are the mission's own: swapped priorities, a fail-safe withou
 keeping, an end branch that does not surface, a battery condition that never triggers (in code
 and abstraction, or in ``update()`` only), a fail-safe that does not latch, and the inputs
 computed wrongly by the topics2bb leaves (a threshold off, a timeout doubled, a zone's warning
-band ignored, a gate on the phase dropped) or a maneuver commanded at the wrong depth — which
-the model cannot see: only the checks of the inputs and commands against their meanings
+band ignored, a gate on the phase dropped) or a maneuver commanded at the wrong depth, to the wrong
+place (latitude and longitude swapped, degrees for radians, the origin for the vehicle's position,
+behind the vehicle, a Rows bearing in degrees) or at the wrong speed — which the model cannot see:
+only the checks of the inputs and commands against their meanings
 (:mod:`pipeinspect.mission.meanings`) kill those. Leaves are found by class, so renamed nodes
 keep their mutants.
 """
@@ -14,6 +16,7 @@ keep their mutants.
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -21,7 +24,16 @@ from typing import Any
 from py_trees import composites
 
 from pipeinspect.mission import keys
-from pipeinspect.mission.behaviours.actions import InspectSegments, KeepStation, Surface
+from pipeinspect.mission.behaviours.actions import (
+    ApproachPipe,
+    InspectSegments,
+    KeepStation,
+    LocalSearch,
+    ReturnToLastKnown,
+    Surface,
+    SurveyRows,
+    TrackPipe,
+)
 from pipeinspect.mission.behaviours.conditions import FailsafeNeeded
 from pipeinspect.mission.behaviours.topics import (
     Battery2BB,
@@ -120,8 +132,8 @@ INPUT_MUTANTS = (
 )
 
 
-def _command_changed(cls: type, **fields: float) -> Callable[[Tree], None]:
-    """The leaf's maneuvers (not its GPS pop-ups) commanded with ``fields`` changed."""
+def _command_rewritten(cls: type, rewrite: Callable[[Any, Any], Any]) -> Callable[[Tree], None]:
+    """The leaf's maneuvers (not its GPS pop-ups) commanded as ``rewrite(leaf, maneuver)`` makes them."""
 
     def apply(root: Tree) -> None:
         leaf = _leaf_of(root, cls)
@@ -130,18 +142,87 @@ def _command_changed(cls: type, **fields: float) -> Callable[[Tree], None]:
         real = leaf.command  # type: ignore[attr-defined]
 
         def command(self: Any, maneuver: Any) -> None:
-            real(maneuver if maneuver.kind == "popup" else dataclasses.replace(maneuver, **fields))
+            real(maneuver if maneuver.kind == "popup" else rewrite(self, maneuver))
 
         leaf.command = types.MethodType(command, leaf)  # type: ignore[attr-defined]
 
     return apply
 
 
+def _command_changed(cls: type, **fields: float) -> Callable[[Tree], None]:
+    """The leaf's maneuvers (not its GPS pop-ups) commanded with ``fields`` changed."""
+    return _command_rewritten(cls, lambda _leaf, m: dataclasses.replace(m, **fields))
+
+
+def _latlon_swapped(_leaf: Any, m: Any) -> Any:
+    return dataclasses.replace(m, lat=m.lon, lon=m.lat)
+
+
+def _latlon_in_degrees(_leaf: Any, m: Any) -> Any:
+    return dataclasses.replace(m, lat=math.degrees(m.lat), lon=math.degrees(m.lon))
+
+
+def _at_origin(leaf: Any, m: Any) -> Any:
+    lat, lon = leaf.ctx.latlon_rad(0.0, 0.0)
+    return dataclasses.replace(m, lat=lat, lon=lon)
+
+
+def _bearing_in_degrees(_leaf: Any, m: Any) -> Any:
+    return dataclasses.replace(m, bearing=math.degrees(m.bearing)) if m.kind == "rows" else m
+
+
+def _behind(leaf: Any, m: Any) -> Any:
+    """The same distance from the vehicle, the other way."""
+    state = leaf.vehicle()
+    n, e = leaf.ctx.frame.ned(math.degrees(m.lat), math.degrees(m.lon))
+    lat, lon = leaf.ctx.latlon_rad(2.0 * state.north - n, 2.0 * state.east - e)
+    return dataclasses.replace(m, lat=lat, lon=lon)
+
+
+def _reference_rewritten(rewrite: Callable[[Any], Any]) -> Callable[[Tree], None]:
+    """TrackPipe's streamed References as ``rewrite(reference)`` makes them."""
+
+    def apply(root: Tree) -> None:
+        leaf = _leaf_of(root, TrackPipe)
+        if leaf is None:
+            return
+        ctx = leaf.ctx  # type: ignore[attr-defined]
+        real = ctx.reference
+
+        def reference(ref: Any) -> None:
+            real(rewrite(ref))
+
+        ctx.reference = reference
+
+    return apply
+
+
 COMMAND_MUTANTS = (
-    ("surface_goes_to_5m", "the surface Goto stops at 5 m depth", Surface, {"z": 5.0}),
-    ("station_keeping_at_3m", "station keeping at 3 m depth, not at the surface", KeepStation, {"z": 3.0}),
+    ("surface_goes_to_5m", "the surface Goto stops at 5 m depth", Surface, _command_changed(Surface, z=5.0)),
+    ("station_keeping_at_3m", "station keeping at 3 m depth, not at the surface", KeepStation,
+     _command_changed(KeepStation, z=3.0)),
     ("inspection_at_survey_altitude", "the inspection flown at 8 m altitude, out of the camera's range",
-     InspectSegments, {"z": 8.0}),
+     InspectSegments, _command_changed(InspectSegments, z=8.0)),
+    # Where a maneuver goes, which no abstraction states either: the classic slips of IMC positions.
+    ("surface_goto_latlon_swapped", "the surface Goto with latitude and longitude swapped", Surface,
+     _command_rewritten(Surface, _latlon_swapped)),
+    ("surface_goto_behind", "the surface Goto aimed behind the vehicle", Surface, _command_rewritten(Surface, _behind)),
+    ("station_keeping_at_origin", "station keeping at the scenario's origin, not where the vehicle is", KeepStation,
+     _command_rewritten(KeepStation, _at_origin)),
+    ("rows_bearing_in_degrees", "the survey's Rows bearing given in degrees, not radians", SurveyRows,
+     _command_rewritten(SurveyRows, _bearing_in_degrees)),
+    ("approach_latlon_in_degrees", "the approach Goto's position in degrees, not radians", ApproachPipe,
+     _command_rewritten(ApproachPipe, _latlon_in_degrees)),
+    ("return_goto_at_origin", "the return to the last known position goes to the origin", ReturnToLastKnown,
+     _command_rewritten(ReturnToLastKnown, _at_origin)),
+    ("local_search_latlon_in_degrees", "the local search's path start in degrees, not radians", LocalSearch,
+     _command_rewritten(LocalSearch, _latlon_in_degrees)),
+    ("inspection_latlon_swapped", "the inspection path's start with latitude and longitude swapped", InspectSegments,
+     _command_rewritten(InspectSegments, _latlon_swapped)),
+    ("tracking_reference_latlon_swapped", "the tracking References with latitude and longitude swapped", TrackPipe,
+     _reference_rewritten(lambda r: dataclasses.replace(r, lat=r.lon, lon=r.lat))),
+    ("tracking_reference_too_fast", "the tracking References 0.5 m/s faster than the tracking speed",
+     TrackPipe, _reference_rewritten(lambda r: dataclasses.replace(r, speed=r.speed + 0.5))),
 )
 
 
@@ -178,9 +259,9 @@ def mission_mutants() -> list[Mutant]:
     for name, text, cls, after in INPUT_MUTANTS:
         if _leaf_of(root, cls) is not None:
             out.append(Mutant(name, text, _rewrite_read(cls, after)))
-    for name, text, leaf_cls, fields in COMMAND_MUTANTS:
+    for name, text, leaf_cls, mutation in COMMAND_MUTANTS:
         if _leaf_of(root, leaf_cls) is not None:
-            out.append(Mutant(name, text, _command_changed(leaf_cls, **fields)))
+            out.append(Mutant(name, text, mutation))
     out.extend(families(root, mission_environment(), branch_root=top.name if top is not None else None))
     seen: set[str] = set()
     unique = []

@@ -19,9 +19,15 @@ from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
 from pipeinspect.mission import keys
-from pipeinspect.mission.behaviours.actions import NextPipe
+from pipeinspect.mission.behaviours.actions import NextPipe, TrackPipe
 from pipeinspect.mission.context import MissionContext
-from pipeinspect.mission.meanings import MissionInputHarness, mission_command_meanings, mission_input_meanings
+from pipeinspect.mission.meanings import (
+    MissionInputHarness,
+    Situation,
+    mission_command_meanings,
+    mission_input_meanings,
+    mission_reference_meaning,
+)
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.verification.abstraction import EnvInput, Value, boolean_input
@@ -53,10 +59,11 @@ def mission_environment() -> tuple[EnvInput, ...]:
 
 def _scenario() -> Scenario:
     # The zone, far from the survey area, is met only by the inputs' check, which drives the vehicle about it.
+    # The rows' bearing is neither 0 nor 90 degrees, so one in the wrong unit or from the wrong axis shows.
     return scenario_from_dict({
         "name": "verification",
         "origin": {"lat": 41.185, "lon": -8.7062},
-        "survey_area": {"north": 0.0, "east": 0.0, "length": 200.0, "width": 200.0},
+        "survey_area": {"north": 0.0, "east": 0.0, "length": 200.0, "width": 200.0, "bearing": 30.0},
         "restricted_zones": [{"name": "verification_zone", "polygon": [[2000.0, 2000.0], [2000.0, 2100.0], [2100.0, 2100.0], [2100.0, 2000.0]],
                               "warning_distance": 20.0}],
     })
@@ -160,8 +167,9 @@ class MissionHarness:
       histories (a fresh leaf; about one in seven) the vehicle moves to a random pose at depth, the detector delivers
       0–5 detections along a random straight pipe (the tracker is empty, has a frontier, or a
       line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints;
-    * every maneuver a leaf commands is held to its meaning (:func:`mission_command_meanings`:
-      the kind of maneuver and its depth or altitude), which no abstraction states.
+    * every maneuver a leaf commands, and every Reference TrackPipe streams, is held to its meaning
+      (:func:`mission_command_meanings`, :func:`mission_reference_meaning`: the kind of maneuver, its
+      depth or altitude, speed and place), which no abstraction states.
     """
 
     def __init__(self, root: py_trees.behaviour.Behaviour, ctx: MissionContext) -> None:
@@ -178,7 +186,9 @@ class MissionHarness:
         self._store = py_trees.blackboard.Blackboard.storage
         self._ns = ctx.namespace.rstrip("/") + "/"
         self._commands = mission_command_meanings(ctx)
+        self._reference = mission_reference_meaning(ctx)
         self._executed = 0
+        self._referenced = 0
 
     def prepare(self, rng: Any, fresh: bool) -> None:
         b = self.backend
@@ -214,14 +224,23 @@ class MissionHarness:
         store[self._ns + keys.NOW] = self.backend.time
         store[self._ns + keys.INSPECTION] = self._waypoints
         self._executed = len(self.backend.executed)
+        self._referenced = len(self.backend.references)
 
     def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
         """The maneuvers ``leaf`` commanded in the tick that break its command meaning."""
         meaning = self._commands.get(type(leaf))
         if meaning is None:
             return []
+        store = self._store
+        situation = Situation(store.get(self._ns + keys.VEHICLE), store.get(self._ns + keys.TRACKER),
+                              self._waypoints, self.ctx.frame.ned)
         new = self.backend.executed[self._executed:]
-        return [f"commanded {m!r}, but it must command {meaning.text}" for m in new if not meaning.holds(m)]
+        problems = [f"commanded {m!r}, but it must command {meaning.text}" for m in new
+                    if not meaning.holds(m, situation)]
+        if isinstance(leaf, TrackPipe):
+            problems += [f"streamed {r!r}, but it must stream {self._reference.text}"
+                         for r in self.backend.references[self._referenced:] if not self._reference.holds(r, situation)]
+        return problems
 
     def read(self, names: Any) -> dict[str, Value]:
         store = self._store
