@@ -8,8 +8,9 @@ report and the scenario, independently of the leaf's code
 * inputs (:func:`mission_input_meanings`, checked by
   :func:`pipeinspect.verification.inputs.check_inputs` through :class:`MissionInputHarness`).
   The pipe inputs are defined over the tracker's own record (its last fresh sighting, its search
-  deadline), which is the tracker's business, not the leaf's. ``budgetShort`` is not checked:
-  its meaning is the budget model itself (:func:`pipeinspect.mission.budget.budget_short`);
+  deadline), which is the tracker's business, not the leaf's; ``budgetShort`` over the budget
+  model (:func:`pipeinspect.mission.budget.budget_short`), the mission's own arithmetic: the leaf's
+  part is to ask it only while searching, with the reported time, fuel and position;
 * commands (:func:`mission_command_meanings` and, for TrackPipe's References,
   :func:`mission_reference_meaning`, checked by the leaves' conformance test on every maneuver a
   leaf commands): the kind of maneuver, the depth or altitude and speed it flies at, and where it
@@ -41,7 +42,9 @@ from pipeinspect.mission.behaviours.actions import (
     SurveyRows,
     TrackPipe,
 )
+from pipeinspect.mission.budget import budget_short
 from pipeinspect.mission.context import MissionContext
+from pipeinspect.mission.tracker import KnownPipe, PipeTracker
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.inputs import InputMeaning
@@ -104,7 +107,7 @@ class Observation:
 
 
 def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
-    """The meaning of every input the topics2bb leaves write (but ``budgetShort``), for ``ctx``'s scenario."""
+    """The meaning of every input the topics2bb leaves write, for ``ctx``'s scenario."""
     sc = ctx.scenario
     low = sc.vehicle.battery.low_percent
     zones = [(Polygon([(e, n) for n, e in z.polygon]), z.warning_distance) for z in sc.restricted_zones]
@@ -125,6 +128,13 @@ def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
             return False
         deadline = o.tracker.search_deadline
         return o.t > deadline if deadline is not None else o.t - o.lost_in_track_since > p.search_timeout
+
+    def short(o: Observation) -> bool:
+        if o.phase != keys.Phase.SEARCH:
+            return False
+        state = None if o.position is None else VehicleState(t=o.t, north=o.position[0], east=o.position[1],
+                                                               depth=o.position[2])
+        return budget_short(ctx, o.tracker, o.t, o.fuel, state) is not None
 
     def near(o: Observation) -> bool:
         if o.position is None:
@@ -152,6 +162,8 @@ def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
                      f"search_timeout ({p.search_timeout:g} s) since first lost while tracking)", expired),
         InputMeaning(keys.NEAR_PIPE_IN, f"a reported position within tracking_distance ({p.tracking_distance:g} m) "
                      "of the tracker's stand-off point", near),
+        InputMeaning(keys.BUDGET_SHORT_IN, "searching, and the budget model finds that another pipe like those "
+                     "inspected no longer fits, for the reported time, fuel and position", short),
     )
 
 
@@ -287,7 +299,7 @@ class MissionInputHarness:
     depth about the surfaced depth and a position about the restricted zone (on its warning
     distance exactly, inside, near, far), a maneuver status and sometimes a lost link; the
     phase is random and detections come along a straight pipe near the vehicle. Every 150 ticks
-    the tracker starts afresh on another pipe. The scenario must have a restricted zone (the
+    the tracker starts afresh on another pipe, with up to two inspected pipes of random cost. The scenario must have a restricted zone (the
     first one's bounding box and warning distance place the positions).
     """
 
@@ -316,7 +328,7 @@ class MissionInputHarness:
     def observe(self, rng: random.Random) -> Observation:
         b = self.backend
         if self._ticks % self.HISTORY == 0:
-            self._store[self._ns + keys.TRACKER] = None  # Detections2BB makes a fresh one
+            self._store[self._ns + keys.TRACKER] = self._fresh_tracker(rng)
             self._lost_since = None
             n0, e0, n1, e1 = self._box
             self._pipe = (rng.uniform(n0 - 200, n1 + 200), rng.uniform(e0 - 200, e1 + 200), rng.uniform(-math.pi, math.pi), 0.0)
@@ -350,6 +362,17 @@ class MissionInputHarness:
 
     def read(self, names: Sequence[str]) -> dict[str, bool]:
         return {k: bool(self._store.get(self._ns + k, False)) for k in names}
+
+    def _fresh_tracker(self, rng: random.Random) -> PipeTracker:
+        """A new tracker; after about half the resets it has inspected pipes, with costs that the
+        time left or the battery (near ``low_percent`` often) may not cover again."""
+        tracker = PipeTracker(self.ctx.params)
+        for k in range(rng.choice([0, 0, 1, 2])):
+            far = -5000.0 - 200.0 * k  # far from where detections come: the known lines do not claim them
+            tracker.known.append(KnownPipe(line=((far, far), (far, far + 100.0)),
+                                           work_pct=rng.choice([None, rng.uniform(0.0, 40.0)]),
+                                           work_s=rng.uniform(0.0, 6000.0), search_s=rng.choice([None, rng.uniform(0, 3000)])))
+        return tracker
 
     def _position(self, rng: random.Random) -> tuple[float, float, float]:
         depth = rng.choice([0.0, SURFACED_M, SURFACED_M - 1e-9, SURFACED_M + 1e-9, rng.uniform(0, 3), rng.uniform(0, 50)])

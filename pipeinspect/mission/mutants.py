@@ -42,6 +42,7 @@ from pipeinspect.mission.behaviours.topics import (
     VehicleState2BB,
     Zones2BB,
 )
+from pipeinspect.mission.budget import budget_short
 from pipeinspect.mission.verification_model import build_for_model, mission_environment
 from pipeinspect.verification.abstraction import Value
 from pipeinspect.verification.mutants import Mutant, Tree, families, patch_leaf, remove, swap_nodes
@@ -120,6 +121,13 @@ def _search_expires_in_any_phase(leaf: Any) -> None:
         leaf.set_flag(keys.SEARCH_EXPIRED_IN, bool(tracker.search_expired(now)))
 
 
+def _budget_short_with(leaf: Any, any_phase: bool, battery: bool) -> None:
+    state, now = leaf.get(keys.VEHICLE), leaf.get(keys.NOW, 0.0)
+    pct = leaf.get(keys.BATTERY_PCT) if battery else None
+    searching = any_phase or leaf.get(keys.PHASE) == keys.Phase.SEARCH
+    leaf.set_flag(keys.BUDGET_SHORT_IN, bool(searching and budget_short(leaf.ctx, leaf.get(keys.TRACKER), now, pct, state)))
+
+
 INPUT_MUTANTS = (
     ("battery_low_strict", "batteryLow only below the low percent, not at it", Battery2BB, _battery_low_strict),
     ("surfaced_at_5m", "surfaced already at 5 m depth", VehicleState2BB, _surfaced_at_5m),
@@ -129,6 +137,10 @@ INPUT_MUTANTS = (
     ("pipe_lost_after_twice_the_timeout", "pipeLostTimeout after twice lost_timeout", Detections2BB,
      _lost_after_twice_the_timeout),
     ("search_expires_in_any_phase", "searchExpired also outside tracking", Detections2BB, _search_expires_in_any_phase),
+    ("budget_short_in_any_phase", "budgetShort also outside the search", Detections2BB,
+     lambda leaf: _budget_short_with(leaf, any_phase=True, battery=True)),
+    ("budget_short_ignores_battery", "budgetShort from the time left only, the battery never asked", Detections2BB,
+     lambda leaf: _budget_short_with(leaf, any_phase=False, battery=False)),
 )
 
 

@@ -22,7 +22,8 @@ MUTANTS = {m.name: m for m in mission_mutants()}
 INPUTS_OF = {"battery_low_strict": keys.BATTERY_LOW_IN, "surfaced_at_5m": keys.SURFACED_IN,
              "link_never_stale": keys.LINK_LOST_IN, "zone_warning_inside_only": keys.ZONE_WARNING_IN,
              "pipe_lost_after_twice_the_timeout": keys.PIPE_LOST_IN,
-             "search_expires_in_any_phase": keys.SEARCH_EXPIRED_IN}
+             "search_expires_in_any_phase": keys.SEARCH_EXPIRED_IN, "budget_short_in_any_phase": keys.BUDGET_SHORT_IN,
+             "budget_short_ignores_battery": keys.BUDGET_SHORT_IN}
 
 
 def test_the_shipped_leaves_write_every_input_as_meant_and_every_meaning_is_seen_both_ways() -> None:
@@ -30,7 +31,7 @@ def test_the_shipped_leaves_write_every_input_as_meant_and_every_meaning_is_seen
     report = check_inputs(harness, meanings, n=2000, seed=3)
     assert report.ok, "\n".join(map(str, report.mismatches[:3]))
     assert report.ticks == 2000 and not report.unexercised(), report.true_counts
-    assert {m.key for m in meanings} == set(keys.INPUT_KEYS) - {keys.BUDGET_SHORT_IN}
+    assert {m.key for m in meanings} == set(keys.INPUT_KEYS)
 
 
 @pytest.mark.parametrize("name", [n for n, *_ in INPUT_MUTANTS])
