@@ -34,7 +34,8 @@ def _situation(ctx: MissionContext) -> Situation:
                      ctx.frame.ned)
 
 
-@pytest.mark.parametrize("scenario", ["default", "bend_90_right", "drift_10", "crossing_two"])
+@pytest.mark.parametrize("scenario", ["default", *(pytest.param(name, marks=pytest.mark.slow)
+                                                  for name in ("bend_90_right", "drift_10", "crossing_two"))])
 def test_every_command_in_flight_holds_to_its_meaning(scenario: str, tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     path = resources.find("scenarios", scenario) if scenario == "default" else SUITE / f"{scenario}.yaml"
