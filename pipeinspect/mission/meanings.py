@@ -167,6 +167,11 @@ def mission_input_meanings(ctx: MissionContext) -> tuple[InputMeaning, ...]:
     )
 
 
+def _survey_or(p: Any, altitude: float) -> tuple[float, ZUnits]:
+    """The survey depth when the mission sets one, else ``altitude``."""
+    return (p.survey_depth, ZUnits.DEPTH) if p.survey_depth > 0.0 else (altitude, ZUnits.ALTITUDE)
+
+
 def _route_distance(route: Sequence[tuple[float, float]], p: tuple[float, float]) -> float:
     """Distance from ``p`` to the polyline ``route`` (to its point when it has one)."""
     if len(route) == 1:
@@ -186,14 +191,12 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
     def at(z: float, units: ZUnits) -> Callable[[Any], bool]:
         return lambda m: m.z == z and m.z_units == units
 
-    def survey_or(altitude: float) -> tuple[float, ZUnits]:  # the survey depth when set, else this altitude
-        return (p.survey_depth, ZUnits.DEPTH) if p.survey_depth > 0.0 else (altitude, ZUnits.ALTITUDE)
-
     surface = at(0.0, ZUnits.DEPTH)
-    survey, tracking = at(*survey_or(p.survey_altitude)), at(*survey_or(p.tracking_altitude))
+    survey_z, tracking_z = _survey_or(p, p.survey_altitude), _survey_or(p, p.tracking_altitude)
+    survey, tracking = at(*survey_z), at(*tracking_z)
     camera = at(p.inspection_altitude, ZUnits.ALTITUDE)
-    zs = (f"survey z ({survey_or(p.survey_altitude)[0]:g} m {survey_or(p.survey_altitude)[1].name.lower()})",
-          f"tracking z ({survey_or(p.tracking_altitude)[0]:g} m {survey_or(p.tracking_altitude)[1].name.lower()})")
+    zs = (f"survey z ({survey_z[0]:g} m {survey_z[1].name.lower()})",
+          f"tracking z ({tracking_z[0]:g} m {tracking_z[1].name.lower()})")
 
     def ahead(m: Any, s: Situation) -> bool:  # straight ahead of the reported pose, as far as a climb takes
         if s.state is None:
@@ -247,7 +250,7 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
             "the tracker's frontier)",
             lambda m, s: m.kind == "follow_path" and tracking(m)
             and all(near_frontier(pt, s, search_reach) for pt in s.path(m))),
-        TrackPipe: CommandMeaning("FollowReference (the references carry the tracking z)",
+        TrackPipe: CommandMeaning("FollowReference (its References: mission_reference_meaning)",
                                   lambda m, s: m.kind == "follow_reference"),
         ReturnToLastKnown: CommandMeaning(
             f"a Goto at the {zs[1]} to the stand-off point of the last known position (within the stand-off + 1 m "
@@ -268,7 +271,7 @@ def mission_reference_meaning(ctx: MissionContext) -> CommandMeaning:
     """What TrackPipe's streamed References must be: the tracking z and speed, at the stand-off beside the
     tracker's pipe line, ahead of the vehicle along it by at most 50 m (at the frontier before a line)."""
     p = ctx.scenario.mission
-    z, units = (p.survey_depth, ZUnits.DEPTH) if p.survey_depth > 0.0 else (p.tracking_altitude, ZUnits.ALTITUDE)
+    z, units = _survey_or(p, p.tracking_altitude)
 
     def placed(r: Any, s: Situation) -> bool:
         frontier, d = getattr(s.tracker, "frontier", None), getattr(s.tracker, "direction", None)
