@@ -28,6 +28,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--seed", type=flags.SEED, default=None, help="campaign seed (default: the spec's 'seed')")
     p.add_argument("--perception", choices=["oracle", "detector"], default=None,
                    help="override the spec's perception for every run")
+    p.add_argument("--model", default=None, dest="detector_model",
+                   help="detector ONNX model for detector perception (default: the packaged one)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--calibrate", metavar="RATES.yaml", default=None,
                    help="measure the environment rates of the probabilistic model from the runs' tree logs")
@@ -50,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
                            workers=args.workers or os.cpu_count() or 1, engine=args.engine, address=args.address,
                            allow_remote=args.allow_remote,
                            seed=args.seed, perception=args.perception, progress=not args.quiet,
-                           keep_run_files="all" if args.calibrate else None)
+                           keep_run_files="all" if args.calibrate else None,
+                           detector_model=Path(args.detector_model) if args.detector_model else None)
     previous = signal.signal(signal.SIGTERM, _stop)  # a kill stops as cleanly as Ctrl-C (summary written)
     try:
         s = run_campaign(opts)

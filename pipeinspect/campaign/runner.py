@@ -7,6 +7,7 @@ after an interrupt reads them back and runs only what is missing.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Iterator
@@ -40,6 +41,7 @@ class CampaignOptions:
     perception: str | None = None
     progress: bool = True
     keep_run_files: str | None = None  # overrides the spec's (calibration needs every run's tree log)
+    detector_model: Path | None = None  # perception "detector": the ONNX file (None: the packaged default)
 
 
 def _inject_map() -> dict[int, str]:
@@ -80,6 +82,15 @@ class Campaign:
             self.spec = self.spec.model_copy(update={"perception": opts.perception})
         if opts.keep_run_files:
             self.spec = self.spec.model_copy(update={"keep_run_files": opts.keep_run_files})
+        if opts.detector_model is not None:
+            if self.spec.perception != "detector":
+                raise ConfigError(f"--model: applies to detector perception only (the campaign's is "
+                                  f"{self.spec.perception}; add --perception detector)")
+            from pipeinspect.perception.detector import check_model
+
+            self.model: Path | None = check_model(opts.detector_model).resolve()
+        else:
+            self.model = None
         self.seed = self.spec.seed if opts.seed is None else opts.seed
         self.runs = opts.runs if opts.runs is not None else self.spec.runs
         if self.runs < 1:
@@ -93,8 +104,14 @@ class Campaign:
     def _claim_folder(self) -> None:
         """Write campaign.json, or check that the folder holds this same campaign (resume)."""
         self.out.mkdir(parents=True, exist_ok=True)
-        meta = {"name": self.spec.name, "spec": str(self.opts.spec.resolve()), "seed": self.seed,
-                "digest": spec_digest(self.spec, self.base)}
+        digest = spec_digest(self.spec, self.base)
+        meta: dict[str, Any] = {"name": self.spec.name, "spec": str(self.opts.spec.resolve()), "seed": self.seed,
+                                "digest": digest}
+        if self.model is not None:  # another model is another campaign; without one, old folders still resume
+            from pipeinspect.perception.detector import model_identity
+
+            meta["detector_model"] = model_identity(self.model)
+            meta["digest"] = hashlib.sha256(f"{digest}:{meta['detector_model']['sha256_16']}".encode()).hexdigest()[:16]
         path = self.out / "campaign.json"
         if path.exists():
             old = json.loads(path.read_text())
@@ -124,7 +141,8 @@ class Campaign:
         s = self.spec
         return RunTask(index=index, seed=seed, scenario_yaml=text, run_dir=str(run_dir), perception=s.perception,
                        timeout_s=s.run_timeout_s, imaged_threshold=s.imaged_threshold, keep=s.keep_run_files,
-                       params=params, inject=self.inject.get(index))
+                       params=params, inject=self.inject.get(index),
+                       detector_model=str(self.model) if self.model is not None else None)
 
     def run(self) -> dict[str, Any]:
         """Run what is missing; returns the summary (also written when interrupted)."""

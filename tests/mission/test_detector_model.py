@@ -99,3 +99,22 @@ def test_evaluate_passes_the_model_to_every_run(tmp_path: Path) -> None:
     assert json.loads((out / "evaluation.json").read_text())["detector_model"]["sha256_16"] == _digest(CANDIDATE)
     # The same folder with the default model is another evaluation, not a resume.
     assert main(base) == 2
+
+
+def test_campaign_passes_the_model_to_every_run(tmp_path: Path) -> None:
+    from pipeinspect.campaign.runner import CampaignOptions, run_campaign
+
+    root = Path(resources.find("scenarios", "default")).parent.parent
+    spec = yaml.safe_load((root / "campaigns" / "smoke.yaml").read_text())
+    spec.update(base=str(root / "scenarios" / "default.yaml"), perception="oracle", max_time=120.0, runs=1)
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "campaign"
+    with pytest.raises(ConfigError, match="--model: applies to detector perception only"):
+        run_campaign(CampaignOptions(path, out, workers=1, progress=False, detector_model=CANDIDATE))
+    run_campaign(CampaignOptions(path, out, workers=1, progress=False, perception="detector", detector_model=CANDIDATE))
+    metrics = json.loads(next((out / "runs").rglob("metrics.json")).read_text())
+    assert metrics["detector_model"]["sha256_16"] == _digest(CANDIDATE)
+    assert json.loads((out / "campaign.json").read_text())["detector_model"]["sha256_16"] == _digest(CANDIDATE)
+    with pytest.raises(ConfigError, match="holds another campaign"):  # the default model: another campaign
+        run_campaign(CampaignOptions(path, out, workers=1, progress=False, perception="detector"))
