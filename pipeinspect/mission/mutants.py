@@ -7,7 +7,8 @@ and abstraction, or in ``update()`` only), a fail-safe that does not latch, and 
 computed wrongly by the topics2bb leaves (a threshold off, a timeout doubled, a zone's warning
 band ignored, a gate on the phase dropped) or a maneuver commanded at the wrong depth, to the wrong
 place (latitude and longitude swapped, degrees for radians, the origin for the vehicle's position,
-behind the vehicle, a Rows bearing in degrees) or at the wrong speed — which the model cannot see:
+behind the vehicle, a Rows bearing in degrees) or at the wrong speed, or not commanded again after it
+failed — which the model cannot see:
 only the checks of the inputs and commands against their meanings
 (:mod:`pipeinspect.mission.meanings`) kill those. Leaves are found by class, so renamed nodes
 keep their mutants.
@@ -209,6 +210,17 @@ def _reference_rewritten(rewrite: Callable[[Any], Any]) -> Callable[[Tree], None
     return apply
 
 
+def _failure_ignored(cls: type) -> Callable[[Tree], None]:
+    """The leaf never sees its maneuver fail: it waits on a maneuver the vehicle dropped."""
+
+    def apply(root: Tree) -> None:
+        leaf = _leaf_of(root, cls)
+        if leaf is not None:
+            leaf.failed = lambda: False  # type: ignore[attr-defined]
+
+    return apply
+
+
 COMMAND_MUTANTS = (
     ("surface_goes_to_5m", "the surface Goto stops at 5 m depth", Surface, _command_changed(Surface, z=5.0)),
     ("station_keeping_at_3m", "station keeping at 3 m depth, not at the surface", KeepStation,
@@ -235,6 +247,11 @@ COMMAND_MUTANTS = (
      _reference_rewritten(lambda r: dataclasses.replace(r, lat=r.lon, lon=r.lat))),
     ("tracking_reference_too_fast", "the tracking References 0.5 m/s faster than the tracking speed",
      TrackPipe, _reference_rewritten(lambda r: dataclasses.replace(r, speed=r.speed + 0.5))),
+    # A failed maneuver not commanded again: the vehicle holds nothing while the tree waits on it.
+    ("surface_ignores_failure", "a failed surface Goto is not commanded again", Surface, _failure_ignored(Surface)),
+    ("tracking_ignores_failure", "a failed FollowReference is not started again", TrackPipe,
+     _failure_ignored(TrackPipe)),
+    ("survey_ignores_failure", "failed Rows are not commanded again", SurveyRows, _failure_ignored(SurveyRows)),
 )
 
 

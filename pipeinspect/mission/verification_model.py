@@ -189,6 +189,7 @@ class MissionHarness:
         self._reference = mission_reference_meaning(ctx)
         self._executed = 0
         self._referenced = 0
+        self._failed_due = False
 
     def prepare(self, rng: Any, fresh: bool) -> None:
         b = self.backend
@@ -225,6 +226,17 @@ class MissionHarness:
         store[self._ns + keys.INSPECTION] = self._waypoints
         self._executed = len(self.backend.executed)
         self._referenced = len(self.backend.references)
+        self._failed_due = self._must_command_again(leaf)
+
+    def _must_command_again(self, leaf: py_trees.behaviour.Behaviour) -> bool:
+        """The leaf's own maneuver failed before this tick, and it has what it needs to command another."""
+        commanded_at = getattr(leaf, "_commanded_at", None)
+        store = self._store
+        tracker = store.get(self._ns + keys.TRACKER)
+        return (type(leaf) in self._commands and commanded_at is not None and commanded_at < self.backend.time
+                and bool(store.get(self._ns + keys.MANEUVER_FAILED_IN)) and not store.get(self._ns + keys.MANEUVER_DONE_IN)
+                and store.get(self._ns + keys.VEHICLE) is not None
+                and (keys.TRACKER not in getattr(leaf, "READS", ()) or (tracker is not None and tracker.frontier is not None)))
 
     def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
         """The maneuvers ``leaf`` commanded in the tick that break its command meaning."""
@@ -240,6 +252,9 @@ class MissionHarness:
         if isinstance(leaf, TrackPipe):
             problems += [f"streamed {r!r}, but it must stream {self._reference.text}"
                          for r in self.backend.references[self._referenced:] if not self._reference.holds(r, situation)]
+        if self._failed_due and leaf.status == py_trees.common.Status.RUNNING and not new:
+            problems.append("its maneuver failed and it runs on, but it commanded nothing: a failed maneuver must be "
+                            "commanded again")
         return problems
 
     def read(self, names: Any) -> dict[str, Value]:

@@ -45,13 +45,14 @@ def test_an_input_computed_wrongly_is_caught_and_named(name: str) -> None:
 
 @pytest.mark.parametrize(("name", "cls"), [(n, c) for n, _, c, _ in COMMAND_MUTANTS])
 def test_a_maneuver_commanded_wrongly_is_caught_by_conformance(name: str, cls: type) -> None:
-    """At the wrong depth, or to the wrong place: lat/lon swapped or in degrees, the origin, behind the vehicle."""
+    """At the wrong depth, to the wrong place (lat/lon swapped or in degrees, the origin, behind the vehicle), or
+    not at all after the last one failed."""
     root, env, harness = conformance_subject(MUTANTS[name].apply)
     leaf = next(n for n in root.iterate() if isinstance(n, cls))
     report = check_tree(root, env, harness, n_random=300, only=[leaf.name])
     assert not report.ok
     text = str(report.first_mismatches(1)[0])
-    assert text.startswith(f"leaf '{leaf.name}' at {{") and "but it must" in text, text
+    assert text.startswith(f"leaf '{leaf.name}' at {{") and ("but it must" in text or "commanded nothing" in text), text
 
 
 def test_the_shipped_leaves_command_what_they_mean_and_every_maneuver_leaf_commands() -> None:
