@@ -293,6 +293,38 @@ def mission_reference_meaning(ctx: MissionContext) -> CommandMeaning:
         lambda r, s: r.z == z and r.z_units == units and r.speed == p.tracking_speed and placed(r, s))
 
 
+@dataclass(frozen=True)
+class NextPipeBefore:
+    """What NextPipe decides on, as it stood before its tick."""
+
+    tracker: Any
+    track_is_pipe: bool
+    inspected_before: int
+    phase: keys.Phase
+
+
+def next_pipe_decision(ctx: MissionContext) -> tuple[str, Callable[[NextPipeBefore, float, float | None, Any], bool]]:
+    """What NextPipe must decide after an inspection: (the rule in words, ``another(before, now, pct, state)``,
+    True when the survey resumes for another pipe). A track that held no pipe is dropped and the survey
+    resumes; otherwise another pipe is wanted while fewer than ``mission.pipelines`` are inspected
+    (``first``: one, ``all``: no limit), and only when the budget model finds that one still fits
+    (judged on the tracker after the tick, this pipe's cost recorded)."""
+    policy = ctx.params.pipelines
+
+    def wanted(inspected: int) -> bool:
+        return policy == "all" or (isinstance(policy, int) and inspected < policy)
+
+    def another(before: NextPipeBefore, now: float, pct: float | None, state: Any) -> bool:
+        if before.tracker is None:
+            return False
+        if not before.track_is_pipe:
+            return True
+        return wanted(before.inspected_before + 1) and budget_short(ctx, before.tracker, now, pct, state) is None
+
+    return (f"the survey resumes for another pipe when the track held no pipe, or when fewer than "
+            f"mission.pipelines ({policy}) are inspected and the budget covers another", another)
+
+
 class MissionInputHarness:
     """Drives the real topics2bb leaves of a mission tree over random raw reports.
 

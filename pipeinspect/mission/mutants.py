@@ -8,7 +8,7 @@ computed wrongly by the topics2bb leaves (a threshold off, a timeout doubled, a 
 band ignored, a gate on the phase dropped) or a maneuver commanded at the wrong depth, to the wrong
 place (latitude and longitude swapped, degrees for radians, the origin for the vehicle's position,
 behind the vehicle, a Rows bearing in degrees) or at the wrong speed, or not commanded again after it
-failed — which the model cannot see:
+failed, or the wrong decision for another pipe — which the model cannot see:
 only the checks of the inputs and commands against their meanings
 (:mod:`pipeinspect.mission.meanings`) kill those. Leaves are found by class, so renamed nodes
 keep their mutants.
@@ -30,6 +30,7 @@ from pipeinspect.mission.behaviours.actions import (
     InspectSegments,
     KeepStation,
     LocalSearch,
+    NextPipe,
     ReturnToLastKnown,
     Surface,
     SurveyRows,
@@ -221,6 +222,56 @@ def _failure_ignored(cls: type) -> Callable[[Tree], None]:
     return apply
 
 
+def _next_pipe_changed(change: Callable[[Any, Callable[[], Any]], Any]) -> Callable[[Tree], None]:
+    """NextPipe's ``update()`` run through ``change(leaf, real_update)``."""
+
+    def apply(root: Tree) -> None:
+        leaf = _leaf_of(root, NextPipe)
+        if leaf is None:
+            return
+        real = leaf.update
+        leaf.update = types.MethodType(lambda self: change(self, real), leaf)  # type: ignore[method-assign]
+
+    return apply
+
+
+def _ignoring_budget(leaf: Any, real: Callable[[], Any]) -> Any:
+    leaf.feedback_message = ""
+    status = real()
+    if leaf.feedback_message.startswith(("time budget", "battery budget")):  # it ended for the budget: go on anyway
+        leaf.set(keys.PHASE, keys.Phase.SEARCH)
+        leaf.set(keys.REVERSED, False)
+    return status
+
+
+def _keeping_false_tracks(leaf: Any, real: Callable[[], Any]) -> Any:
+    tracker = leaf.get(keys.TRACKER)
+    if tracker is None:
+        return real()
+    tracker.track_is_pipe = lambda: True
+    try:
+        return real()
+    finally:
+        del tracker.track_is_pipe
+
+
+def _wanting_every_pipe(leaf: Any, real: Callable[[], Any]) -> Any:
+    leaf._wanted = lambda _tracker: True
+    try:
+        return real()
+    finally:
+        del leaf._wanted
+
+
+DECISION_MUTANTS = (
+    ("next_pipe_ignores_budget", "another pipe searched for when the budget no longer covers one",
+     _next_pipe_changed(_ignoring_budget)),
+    ("next_pipe_keeps_false_tracks", "a track of false alarms taken for an inspected pipe",
+     _next_pipe_changed(_keeping_false_tracks)),
+    ("next_pipe_ignores_policy", "another pipe searched for beyond mission.pipelines", _next_pipe_changed(_wanting_every_pipe)),
+)
+
+
 COMMAND_MUTANTS = (
     ("surface_goes_to_5m", "the surface Goto stops at 5 m depth", Surface, _command_changed(Surface, z=5.0)),
     ("station_keeping_at_3m", "station keeping at 3 m depth, not at the surface", KeepStation,
@@ -291,6 +342,8 @@ def mission_mutants() -> list[Mutant]:
     for name, text, leaf_cls, mutation in COMMAND_MUTANTS:
         if _leaf_of(root, leaf_cls) is not None:
             out.append(Mutant(name, text, mutation))
+    if _leaf_of(root, NextPipe) is not None:
+        out.extend(Mutant(name, text, mutation) for name, text, mutation in DECISION_MUTANTS)
     out.extend(families(root, mission_environment(), branch_root=top.name if top is not None else None))
     seen: set[str] = set()
     unique = []

@@ -23,11 +23,14 @@ from pipeinspect.mission.behaviours.actions import NextPipe, TrackPipe
 from pipeinspect.mission.context import MissionContext
 from pipeinspect.mission.meanings import (
     MissionInputHarness,
+    NextPipeBefore,
     Situation,
     mission_command_meanings,
     mission_input_meanings,
     mission_reference_meaning,
+    next_pipe_decision,
 )
+from pipeinspect.mission.tracker import StoredPosition
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.verification.abstraction import EnvInput, Value, boolean_input
@@ -64,6 +67,7 @@ def _scenario() -> Scenario:
         "name": "verification",
         "origin": {"lat": 41.185, "lon": -8.7062},
         "survey_area": {"north": 0.0, "east": 0.0, "length": 200.0, "width": 200.0, "bearing": 30.0},
+        "mission": {"pipelines": 2},  # a second pipe wanted, not a third: NextPipe's decision goes both ways
         "restricted_zones": [{"name": "verification_zone", "polygon": [[2000.0, 2000.0], [2000.0, 2100.0], [2100.0, 2100.0], [2100.0, 2000.0]],
                               "warning_distance": 20.0}],
     })
@@ -190,9 +194,13 @@ class MissionHarness:
         self._executed = 0
         self._referenced = 0
         self._failed_due = False
+        self._next_pipe = next_pipe_decision(ctx)
+        self._before: NextPipeBefore | None = None
+        self._rng: Any = None
 
     def prepare(self, rng: Any, fresh: bool) -> None:
         b = self.backend
+        self._rng = rng
         b.advance(1.0)
         self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5,
                        keys.BUDGET_SHORT_IN: rng.random() < 0.1}
@@ -227,6 +235,25 @@ class MissionHarness:
         self._executed = len(self.backend.executed)
         self._referenced = len(self.backend.references)
         self._failed_due = self._must_command_again(leaf)
+        self._before = self._next_pipe_before(leaf)
+
+    def _next_pipe_before(self, leaf: py_trees.behaviour.Behaviour) -> NextPipeBefore | None:
+        """For NextPipe: a track flown end to end (its fresh positions) half the time, a cost to budget for
+        the pipe half the time, and the state its decision is judged on."""
+        if not isinstance(leaf, NextPipe):
+            return None
+        store, rng = self._store, self._rng
+        tracker = store.get(self._ns + keys.TRACKER)
+        if tracker is None:
+            return NextPipeBefore(None, False, 0, store[self._ns + keys.PHASE])
+        now = self.backend.time
+        if rng.random() < 0.5 and not tracker.track_is_pipe():
+            n0, e0 = rng.uniform(0, 200), rng.uniform(0, 200)
+            tracker.positions.extend(StoredPosition(now, n0 + 10.0 * k, e0, 0.0, 0.0, 0.9, tracker.pipe_first_pass, True)
+                                     for k in range(12))
+        if rng.random() < 0.5:
+            tracker.work_since = (now - rng.uniform(0.0, 12000.0), rng.uniform(20.0, 100.0))
+        return NextPipeBefore(tracker, tracker.track_is_pipe(), len(tracker.known), store[self._ns + keys.PHASE])
 
     def _must_command_again(self, leaf: py_trees.behaviour.Behaviour) -> bool:
         """The leaf's own maneuver failed before this tick, and it has what it needs to command another."""
@@ -239,10 +266,11 @@ class MissionHarness:
                 and (keys.TRACKER not in getattr(leaf, "READS", ()) or (tracker is not None and tracker.frontier is not None)))
 
     def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
-        """The maneuvers ``leaf`` commanded in the tick that break its command meaning."""
+        """What ``leaf`` did in the tick that breaks its meaning: the maneuvers it commanded, or (NextPipe) its
+        decision."""
         meaning = self._commands.get(type(leaf))
         if meaning is None:
-            return []
+            return self._decision_problems()
         store = self._store
         situation = Situation(store.get(self._ns + keys.VEHICLE), store.get(self._ns + keys.TRACKER),
                               self._waypoints, self.ctx.frame.ned)
@@ -256,6 +284,20 @@ class MissionHarness:
             problems.append("its maneuver failed and it runs on, but it commanded nothing: a failed maneuver must be "
                             "commanded again")
         return problems
+
+    def _decision_problems(self) -> list[str]:
+        before = self._before
+        if before is None or before.phase == keys.Phase.SEARCH:  # already searching: both decisions look alike
+            return []
+        store = self._store
+        text, another = self._next_pipe
+        meant = another(before, self.backend.time, store.get(self._ns + keys.BATTERY_PCT),
+                        store.get(self._ns + keys.VEHICLE))
+        resumed = store[self._ns + keys.PHASE] == keys.Phase.SEARCH
+        if resumed == meant:
+            return []
+        return [f"{'resumed' if resumed else 'did not resume'} the survey (the track held a pipe: "
+                f"{before.track_is_pipe}, {before.inspected_before} inspected before), but {text}"]
 
     def read(self, names: Any) -> dict[str, Value]:
         store = self._store

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from pipeinspect.mission import keys
-from pipeinspect.mission.mutants import COMMAND_MUTANTS, INPUT_MUTANTS, mission_mutants
+from pipeinspect.mission.behaviours.actions import NextPipe
+from pipeinspect.mission.mutants import COMMAND_MUTANTS, DECISION_MUTANTS, INPUT_MUTANTS, mission_mutants
 from pipeinspect.mission.verification_model import conformance_subject, input_subject
 from pipeinspect.verification.cli import main
 from pipeinspect.verification.conformance import check_tree
@@ -53,6 +54,17 @@ def test_a_maneuver_commanded_wrongly_is_caught_by_conformance(name: str, cls: t
     assert not report.ok
     text = str(report.first_mismatches(1)[0])
     assert text.startswith(f"leaf '{leaf.name}' at {{") and ("but it must" in text or "commanded nothing" in text), text
+
+
+@pytest.mark.parametrize("name", [n for n, *_ in DECISION_MUTANTS])
+def test_a_wrong_decision_for_another_pipe_is_caught_by_conformance(name: str) -> None:
+    """The budget ignored, a track of false alarms kept, more pipes than mission.pipelines."""
+    root, env, harness = conformance_subject(MUTANTS[name].apply)
+    leaf = next(n for n in root.iterate() if isinstance(n, NextPipe))
+    report = check_tree(root, env, harness, n_random=300, only=[leaf.name])
+    assert not report.ok
+    text = str(report.first_mismatches(1)[0])
+    assert text.startswith(f"leaf '{leaf.name}' at {{") and "the survey resumes for another pipe when" in text, text
 
 
 def test_the_shipped_leaves_command_what_they_mean_and_every_maneuver_leaf_commands() -> None:
