@@ -295,7 +295,7 @@ COMMAND_MUTANTS = (
     ("inspection_latlon_swapped", "the inspection path's start with latitude and longitude swapped", InspectSegments,
      _command_rewritten(InspectSegments, _latlon_swapped)),
     ("tracking_reference_latlon_swapped", "the tracking References with latitude and longitude swapped", TrackPipe,
-     _reference_rewritten(lambda r: dataclasses.replace(r, lat=r.lon, lon=r.lat))),
+     _reference_rewritten(lambda r: _latlon_swapped(None, r))),
     ("tracking_reference_too_fast", "the tracking References 0.5 m/s faster than the tracking speed",
      TrackPipe, _reference_rewritten(lambda r: dataclasses.replace(r, speed=r.speed + 0.5))),
     # A failed maneuver not commanded again: the vehicle holds nothing while the tree waits on it.
