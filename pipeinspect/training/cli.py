@@ -86,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
                               init=Path(args.init) if args.init else None, score_threshold=args.score_threshold)
         print(json.dumps(report))
         return 0
+    if args.model and not getattr(args, "yolox", False):  # before any tiles are made or files read
+        from pipeinspect.perception.detector import check_model
+
+        check_model(args.model)
     if args.detector_command == "run":
         return _run_file(args)
     return _eval(args)

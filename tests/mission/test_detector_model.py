@@ -118,3 +118,15 @@ def test_campaign_passes_the_model_to_every_run(tmp_path: Path) -> None:
     assert json.loads((out / "campaign.json").read_text())["detector_model"]["sha256_16"] == _digest(CANDIDATE)
     with pytest.raises(ConfigError, match="holds another campaign"):  # the default model: another campaign
         run_campaign(CampaignOptions(path, out, workers=1, progress=False, perception="detector"))
+
+
+@pytest.mark.parametrize("command", [["detector", "eval", "--tiles", "2"], ["detector", "run", "in.xtf", "--out", "o"]])
+def test_detector_commands_refuse_a_bad_model_in_one_line(command: list[str], tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"not a protobuf at all")
+    for model, why in ((tmp_path / "missing.onnx", "no such file"), (junk, "not a loadable ONNX model")):
+        assert main([*command, "--model", str(model)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err[-1].startswith(f"error: --model {model}") and why in err[-1], err
+        assert not any("internal error" in line or "Traceback" in line for line in err), err
