@@ -258,6 +258,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         pctl: PctlFile = load_pctl(args.pctl or PCTL)
         scenario = load_scenario(resources.find("scenarios", args.scenario)) if args.scenario else None
+        if args.calibration and not args.campaign:  # it calibrates a campaign's prediction: alone it would be ignored
+            raise ConfigError("--calibration: applies with --campaign SPEC only (the rates of the plain check come "
+                              "from --scenario or --rates)")
         model = _model()
         if args.sweep:
             return _sweep(args, model, pctl, scenario)

@@ -64,10 +64,17 @@ def _tree_module(spec: str) -> ModuleType:
 def _load_tree(spec: str) -> tuple[Any, Any, Callable[[], Any] | None]:
     module_name, _, func = spec.partition(":")
     module = _tree_module(spec)
-    fn = getattr(module, func or "mission_tree_and_environment", None)
+    name = func or "mission_tree_and_environment"
+    fn = getattr(module, name, None)
     if fn is None:
-        raise ModelError(f"module '{module_name}' has no function '{func}'")
+        raise ModelError(f"module '{module_name}' has no function '{name}'")
+    if not callable(fn):
+        raise ModelError(f"--tree {spec}: '{name}' is a {type(fn).__name__}, not a function returning "
+                         "(root, environment[, make_tree])")
     got = fn()
+    if not isinstance(got, tuple) or len(got) not in (2, 3):
+        raise ModelError(f"--tree {spec}: '{name}()' returned {type(got).__name__}, expected a tuple "
+                         "(root, environment[, make_tree])")
     if len(got) == 2:
         return got[0], got[1], None
     return got[0], got[1], got[2]
