@@ -26,6 +26,7 @@ import yaml
 from pipeinspect.campaign.engines import make_engine
 from pipeinspect.campaign.results import ResultsWriter
 from pipeinspect.campaign.worker import RunTask
+from pipeinspect.config import flags
 from pipeinspect.config.loader import ConfigError, load_scenario
 from pipeinspect.config.scenario import Scenario
 
@@ -256,7 +257,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--model", default=None, dest="detector_model",
                    help="detector ONNX model for --perception detector (default: the packaged one)")
     p.add_argument("--engine", choices=["local", "ray"], default="local")
-    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: CPU count)")
+    p.add_argument("--workers", type=flags.integer(1, 512), default=None, help="parallel runs (default: CPU count)")
     p.add_argument("--address", default=None, help="Ray cluster address ('auto' = this node's cluster)")
     p.add_argument("--max-time", type=float, default=None, help="simulated-time limit per run (s)")
     p.add_argument("--no-baseline", action="store_true", help="skip the predefined-plan runs")

@@ -79,3 +79,6 @@ def test_evaluate_bad_input_is_one_error_line(tmp_path: Path, capsys: pytest.Cap
     (tmp_path / "s" / "_expect.yaml").write_text("brokn: {outcome: partial}\n")
     assert main(["evaluate", str(tmp_path / "s"), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert "brokn: no scenario file brokn.yaml" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # 0 workers is refused, not read as "one per CPU"
+        main(["evaluate", str(tmp_path / "s"), "--workers", "0", "--out", str(tmp_path / "o"), "--quiet"])
+    assert exit_.value.code == 2 and "argument --workers: expected an integer in 1..512, got 0" in capsys.readouterr().err
