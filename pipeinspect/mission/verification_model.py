@@ -173,7 +173,9 @@ class MissionHarness:
       line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints;
     * every maneuver a leaf commands, and every Reference TrackPipe streams, is held to its meaning
       (:func:`mission_command_meanings`, :func:`mission_reference_meaning`: the kind of maneuver, its
-      depth or altitude, speed and place), which no abstraction states.
+      depth or altitude, speed and place), which no abstraction states; a leaf whose maneuver
+      failed must command again while it runs; and NextPipe's decision is held to
+      :func:`next_pipe_decision` (its tracker given a flown track, and a cost to budget, half the time each).
     """
 
     def __init__(self, root: py_trees.behaviour.Behaviour, ctx: MissionContext) -> None:
