@@ -56,11 +56,9 @@ def detector_model(args: argparse.Namespace) -> Path | None:
     """``--model``, checked before any folder is made; only with ``--perception detector``."""
     if args.detector_model is None:
         return None
-    if args.perception != "detector":
-        raise ConfigError(f"--model: applies to --perception detector only (got --perception {args.perception})")
-    from pipeinspect.perception.detector import check_model
+    from pipeinspect.perception.detector import chosen_model
 
-    return check_model(args.detector_model).resolve()
+    return chosen_model(args.detector_model, args.perception, "--perception detector")
 
 
 def _run(args: argparse.Namespace) -> int:

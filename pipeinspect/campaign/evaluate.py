@@ -169,11 +169,10 @@ class Evaluation:
         if opts.perception not in ("oracle", "detector"):
             raise ConfigError(f"--perception: expected oracle or detector (got {opts.perception!r})")
         if opts.detector_model is not None:
-            if opts.perception != "detector":
-                raise ConfigError(f"--model: applies to --perception detector only (got --perception {opts.perception})")
-            from pipeinspect.perception.detector import check_model
+            from pipeinspect.perception.detector import chosen_model
 
-            opts = dataclasses.replace(opts, detector_model=check_model(opts.detector_model).resolve())
+            opts = dataclasses.replace(opts, detector_model=chosen_model(opts.detector_model, opts.perception,
+                                                                         "--perception detector"))
         self.opts = opts
         self.entries = load_suite(opts.suite)
         self.by_stem = {e.stem: e for e in self.entries}

@@ -82,15 +82,11 @@ class Campaign:
             self.spec = self.spec.model_copy(update={"perception": opts.perception})
         if opts.keep_run_files:
             self.spec = self.spec.model_copy(update={"keep_run_files": opts.keep_run_files})
-        if opts.detector_model is not None:
-            if self.spec.perception != "detector":
-                raise ConfigError(f"--model: applies to detector perception only (the campaign's is "
-                                  f"{self.spec.perception}; add --perception detector)")
-            from pipeinspect.perception.detector import check_model
+        self.model: Path | None = None
+        if opts.detector_model is not None:  # onnxruntime only where a model is named
+            from pipeinspect.perception.detector import chosen_model
 
-            self.model: Path | None = check_model(opts.detector_model).resolve()
-        else:
-            self.model = None
+            self.model = chosen_model(opts.detector_model, self.spec.perception, "detector perception")
         self.seed = self.spec.seed if opts.seed is None else opts.seed
         self.runs = opts.runs if opts.runs is not None else self.spec.runs
         if self.runs < 1:

@@ -84,6 +84,18 @@ def check_model(path: str | Path, flag: str = "--model") -> Path:
     return p
 
 
+def chosen_model(path: str | Path | None, perception: str, needs: str) -> Path | None:
+    """``--model`` as the absolute path of a usable detector, None when not given; refused (naming
+    ``needs``, how to fly the detector) where the run's perception is not the detector."""
+    if path is None:
+        return None
+    if perception != "detector":
+        from pipeinspect.config.errors import ConfigError
+
+        raise ConfigError(f"--model: applies to {needs} only (got {perception} perception)")
+    return check_model(path).resolve()
+
+
 def make_session(path: Path, threads: int) -> ort.InferenceSession:
     if not path.is_file():
         raise FileNotFoundError(f"detector model not found: {path}")

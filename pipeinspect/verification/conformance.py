@@ -47,8 +47,8 @@ class Harness(Protocol):
     def read(self, names: Sequence[str]) -> dict[str, Value]:
         """The abstract values of the model variables ``names`` now (after the tick)."""
 
-    # Optional: ``command_problems(leaf) -> list[str]``, what was wrong with the maneuvers ``leaf``
-    # commanded during the tick (the abstraction says what a leaf returns, not what it commands).
+    # Optional: ``command_problems(leaf) -> list[str]``, what was wrong with what ``leaf`` did during
+    # the tick beyond its abstraction (the maneuvers it commanded, a decision the model leaves free).
 
 
 @dataclass
@@ -61,7 +61,7 @@ class Mismatch:
     real_updates: dict[str, Value]
     abstract: list[tuple[str, dict[str, Value]]]
     history: int  # ticks the leaf had run since its last (re)initialisation
-    command: str = ""  # what was wrong with a maneuver it commanded (the harness's ``command_problems``)
+    command: str = ""  # what was wrong beyond the abstraction (the harness's ``command_problems``)
 
     def __str__(self) -> str:
         ins = ", ".join(f"{k}={_fmt(v)}" for k, v in self.values.items())
