@@ -50,6 +50,7 @@ from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.inputs import InputMeaning
 
 ROUTE_REACH = 150.0  # m: an inspection path's lead-in, turnabouts and extensions stay this close to the stored route
+LEAD_MIN = 10.0  # m: an approach aims this far along a pipe of known direction, at least (the leaf: 20 m)
 SURFACED_M = 1.0  # m: shallower is surfaced (the campaign's ended-surfaced check uses the same depth)
 _PHASES = (keys.Phase.SEARCH, keys.Phase.SEARCH, keys.Phase.TRACK, keys.Phase.TRACK, keys.Phase.TRACK,
            keys.Phase.INSPECT, keys.Phase.END)
@@ -228,6 +229,17 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
     def near_route(pt: tuple[float, float], s: Situation) -> bool:
         return _route_distance(s.route, pt) <= ROUTE_REACH
 
+    def along_the_pipe(pt: tuple[float, float], s: Situation) -> bool:
+        """With the pipe's direction known, at least LEAD_MIN m along it from the stand-off point: the
+        vehicle arrives heading along the pipe, not along the survey row it came on."""
+        tracker, d = s.tracker, getattr(s.tracker, "direction", None)
+        if d is None or s.state is None:
+            return True
+        standoff = tracker.standoff_point((s.state.north, s.state.east))
+        if standoff is None:
+            return True
+        return abs((pt[0] - standoff[0]) * d[0] + (pt[1] - standoff[1]) * d[1]) >= LEAD_MIN
+
     return {
         Surface: CommandMeaning(
             f"a Goto to the surface (0 m depth) at cruise speed ({speed:g} m/s), straight ahead of the vehicle "
@@ -243,8 +255,10 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
                                         or (m.kind == "goto" and to_crossing(m, s)))),
         ApproachPipe: CommandMeaning(
             f"a Goto at the {zs[1]} beside the last fresh sighting (within the stand-off + 25 m of the tracker's "
-            "frontier)",
-            lambda m, s: m.kind == "goto" and tracking(m) and near_frontier(s.place(m), s, p.standoff + 25.0)),
+            f"frontier) and, once the pipe's direction is known, at least {LEAD_MIN:g} m along the pipe from the "
+            "stand-off point",
+            lambda m, s: m.kind == "goto" and tracking(m) and near_frontier(s.place(m), s, p.standoff + 25.0)
+            and along_the_pipe(s.place(m), s)),
         LocalSearch: CommandMeaning(
             f"a FollowPath at the {zs[1]} about the last fresh sighting (every point within {search_reach:g} m of "
             "the tracker's frontier)",

@@ -23,6 +23,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from py_trees import composites
+from py_trees.common import Status
 
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import (
@@ -263,6 +264,72 @@ def _wanting_every_pipe(leaf: Any, real: Callable[[], Any]) -> Any:
         del leaf._wanted
 
 
+def _leaf_changed(cls: type, change: Callable[[Any], None]) -> Callable[[Tree], None]:
+    """``change(leaf)`` on the tree's leaf of class ``cls`` (it patches the instance)."""
+
+    def apply(root: Tree) -> None:
+        leaf = _leaf_of(root, cls)
+        if leaf is not None:
+            change(leaf)
+
+    return apply
+
+
+def _never_commands(leaf: Any) -> None:
+    leaf.command = lambda _maneuver: None
+
+
+def _streams_nothing(leaf: Any) -> None:
+    leaf.ctx.reference = lambda _ref: None
+
+
+def _aims_at_the_standoff(leaf: Any, m: Any) -> Any:
+    """The approach to the stand-off point itself: the vehicle arrives along the survey row, across the pipe."""
+    state, tracker = leaf.vehicle(), leaf.get(keys.TRACKER)
+    target = tracker.standoff_point((state.north, state.east)) if tracker is not None and state is not None else None
+    if target is None:
+        return m
+    lat, lon = leaf.ctx.latlon_rad(*target)
+    return dataclasses.replace(m, lat=lat, lon=lon)
+
+
+def _ends_with_two_points(leaf: Any) -> None:
+    """``len(waypoints) <= 2`` for ``< 2``: a straight pipe's two-point route is never flown."""
+    real = leaf.update
+
+    def update(self: Any) -> Any:
+        if len(self.get(keys.INSPECTION) or []) <= 2:
+            self.ctx.camera_on = False
+            self.set(keys.PHASE, keys.Phase.END)
+            return Status.SUCCESS
+        return real()
+
+    leaf.update = types.MethodType(update, leaf)
+
+
+def _camera_left_off(leaf: Any) -> None:
+    real = leaf._follow
+
+    def follow(pts: Any) -> None:
+        real(pts)
+        leaf.ctx.camera_on = False
+
+    leaf._follow = follow
+
+
+def _search_expires_at_once(leaf: Any) -> None:
+    real = leaf.update
+
+    def update(self: Any) -> Any:
+        status = real()
+        tracker = self.get(keys.TRACKER)
+        if tracker is not None and self._commanded_at == self.now():
+            tracker.search_deadline = self.now()
+        return status
+
+    leaf.update = types.MethodType(update, leaf)
+
+
 DECISION_MUTANTS = (
     ("next_pipe_ignores_budget", "another pipe searched for when the budget no longer covers one",
      _next_pipe_changed(_ignoring_budget)),
@@ -303,6 +370,20 @@ COMMAND_MUTANTS = (
     ("tracking_ignores_failure", "a failed FollowReference is not started again", TrackPipe,
      _failure_ignored(TrackPipe)),
     ("survey_ignores_failure", "failed Rows are not commanded again", SurveyRows, _failure_ignored(SurveyRows)),
+    # A maneuver leaf that runs without its maneuver, or a stage that ends or flies blind.
+    ("tracking_never_commands", "TrackPipe never starts its FollowReference", TrackPipe,
+     _leaf_changed(TrackPipe, _never_commands)),
+    ("local_search_never_commands", "the local search never commands its pattern", LocalSearch,
+     _leaf_changed(LocalSearch, _never_commands)),
+    ("tracking_streams_nothing", "TrackPipe streams no References", TrackPipe, _leaf_changed(TrackPipe, _streams_nothing)),
+    ("approach_to_the_standoff", "the approach aims at the stand-off point, not ahead along the pipe", ApproachPipe,
+     _command_rewritten(ApproachPipe, _aims_at_the_standoff)),
+    ("inspection_skips_two_points", "a two-point inspection route ends at once (<= 2 for < 2)", InspectSegments,
+     _leaf_changed(InspectSegments, _ends_with_two_points)),
+    ("inspection_camera_off", "the inspection flies its route with the camera off", InspectSegments,
+     _leaf_changed(InspectSegments, _camera_left_off)),
+    ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
+     _leaf_changed(LocalSearch, _search_expires_at_once)),
 )
 
 

@@ -19,7 +19,7 @@ from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
 from pipeinspect.mission import keys
-from pipeinspect.mission.behaviours.actions import NextPipe, TrackPipe
+from pipeinspect.mission.behaviours.actions import InspectSegments, LocalSearch, NextPipe, TrackPipe
 from pipeinspect.mission.context import MissionContext
 from pipeinspect.mission.meanings import (
     MissionInputHarness,
@@ -32,7 +32,8 @@ from pipeinspect.mission.meanings import (
 )
 from pipeinspect.mission.tracker import StoredPosition
 from pipeinspect.mission.tree import build_mission_tree
-from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
+from pipeinspect.perception.camera_offset import CameraSighting
+from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetection, ScriptedDetections
 from pipeinspect.verification.abstraction import EnvInput, Value, boolean_input
 from pipeinspect.verification.inputs import InputMeaning
 
@@ -67,7 +68,9 @@ def _scenario() -> Scenario:
         "name": "verification",
         "origin": {"lat": 41.185, "lon": -8.7062},
         "survey_area": {"north": 0.0, "east": 0.0, "length": 200.0, "width": 200.0, "bearing": 30.0},
-        "mission": {"pipelines": 2},  # a second pipe wanted, not a third: NextPipe's decision goes both ways
+        # A second pipe wanted, not a third: NextPipe's decision goes both ways. GPS pop-ups at both points, after any
+        # distance: the return's and the inspection's fix stages run too.
+        "mission": {"pipelines": 2, "popup_at": ["first_end", "before_inspection"], "popup_min_distance": 0.0},
         "restricted_zones": [{"name": "verification_zone", "polygon": [[2000.0, 2000.0], [2000.0, 2100.0], [2100.0, 2100.0], [2100.0, 2000.0]],
                               "warning_distance": 20.0}],
     })
@@ -173,9 +176,16 @@ class MissionHarness:
       line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints;
     * every maneuver a leaf commands, and every Reference TrackPipe streams, is held to its meaning
       (:func:`mission_command_meanings`, :func:`mission_reference_meaning`: the kind of maneuver, its
-      depth or altitude, speed and place), which no abstraction states; a leaf whose maneuver
-      failed must command again while it runs; and NextPipe's decision is held to
-      :func:`next_pipe_decision` (its tracker given a flown track, and a cost to budget, half the time each).
+      depth or altitude, speed and place), which no abstraction states; a maneuver leaf that runs with the
+      vehicle state (and, if it reads one, a tracker with a last sighting) must have commanded its
+      maneuver, and command it again once it failed; TrackPipe streams a Reference every such tick;
+      the inspection ends only with its route flown (or fewer than two points), flies with the camera on
+      and ends with it off; a local search's deadline leaves time to fly its pattern; and NextPipe's
+      decision is held to :func:`next_pipe_decision` (its tracker given a flown track, and a cost to
+      budget, half the time each);
+    * while the inspection runs, the vehicle moves on along its FollowPath and the camera and side-scan
+      report the pipe near it (:meth:`_fly_inspection`), so the pass's corrections run too; the
+      scenario asks for GPS pop-ups at both points, so the fix stages run.
     """
 
     def __init__(self, root: py_trees.behaviour.Behaviour, ctx: MissionContext) -> None:
@@ -196,6 +206,8 @@ class MissionHarness:
         self._executed = 0
         self._referenced = 0
         self._failed_due = False
+        self._can_start = False
+        self._inspection_may_end = True
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
         self._rng: Any = None
@@ -234,10 +246,42 @@ class MissionHarness:
             store[self._ns + key] = value
         store[self._ns + keys.NOW] = self.backend.time
         store[self._ns + keys.INSPECTION] = self._waypoints
+        if isinstance(leaf, InspectSegments) and leaf.status == py_trees.common.Status.RUNNING:
+            self._fly_inspection()
         self._executed = len(self.backend.executed)
         self._referenced = len(self.backend.references)
         self._failed_due = self._must_command_again(leaf)
+        self._can_start = self._can_command(leaf)
+        if isinstance(leaf, InspectSegments):  # what lets it end (ManeuverLeaf.done, on the leaf as it enters the tick)
+            commanded = getattr(leaf, "_commanded_at", None) if leaf.status == py_trees.common.Status.RUNNING else None
+            self._inspection_may_end = len(self._waypoints) < 2 or bool(commanded is not None and leaf._fixing) or (
+                commanded is not None and commanded < self.backend.time and bool(self._store[self._ns + keys.MANEUVER_DONE_IN]))
         self._before = self._next_pipe_before(leaf)
+
+    def _fly_inspection(self) -> None:
+        """While the inspection runs, the vehicle flies on along its last FollowPath (5–40 m, a metre or two
+        off it), the camera sees the pipe beside it half the time and the side-scan reports 0–2 detections
+        near it: the pass's progress, its corrections from the camera and side-scan, and its weaves run too."""
+        b, rng = self.backend, self._rng
+        last = b.executed[-1] if b.executed else None
+        if last is None or last.kind != "follow_path" or b.state is None:
+            return
+        pts = Situation(b.state, None, [], self.ctx.frame.ned).path(last)
+        arc = _arc_of(pts, (b.state.north, b.state.east)) + rng.uniform(5.0, 40.0)
+        for (an, ae), (bn, be) in itertools.pairwise(pts):
+            seg = math.hypot(bn - an, be - ae)
+            if arc <= seg or (bn, be) == pts[-1]:
+                f = min(arc / seg, 1.0) if seg > 0 else 0.0
+                psi = math.atan2(be - ae, bn - an)
+                off = rng.gauss(0.0, 1.5)
+                b.move_to(an + f * (bn - an) - off * math.sin(psi), ae + f * (be - ae) + off * math.cos(psi), psi)
+                break
+            arc -= seg
+        if rng.random() < 0.5:
+            self.ctx.camera_sightings.append(CameraSighting(b.t, rng.uniform(-1.0, 1.0), rng.uniform(-3.0, 3.0)))
+        self._store[self._ns + keys.DETECTIONS] = [
+            ScriptedDetection(b.t, b.state.north + rng.uniform(-5.0, 5.0), b.state.east + rng.uniform(-5.0, 5.0),
+                              ground_range=rng.uniform(0.0, 40.0)) for _ in range(rng.randrange(3))]
 
     def _next_pipe_before(self, leaf: py_trees.behaviour.Behaviour) -> NextPipeBefore | None:
         """For NextPipe: a track flown end to end (its fresh positions) half the time, a cost to budget for
@@ -257,15 +301,20 @@ class MissionHarness:
             tracker.work_since = (now - rng.uniform(0.0, 12000.0), rng.uniform(20.0, 100.0))
         return NextPipeBefore(tracker, tracker.track_is_pipe(), len(tracker.known), store[self._ns + keys.PHASE])
 
+    def _can_command(self, leaf: py_trees.behaviour.Behaviour) -> bool:
+        """A maneuver leaf with what it needs to command: the vehicle state and, if it reads a tracker, a last
+        sighting."""
+        store = self._store
+        tracker = store.get(self._ns + keys.TRACKER)
+        return (type(leaf) in self._commands and store.get(self._ns + keys.VEHICLE) is not None
+                and (keys.TRACKER not in getattr(leaf, "READS", ()) or (tracker is not None and tracker.frontier is not None)))
+
     def _must_command_again(self, leaf: py_trees.behaviour.Behaviour) -> bool:
         """The leaf's own maneuver failed before this tick, and it has what it needs to command another."""
         commanded_at = getattr(leaf, "_commanded_at", None)
         store = self._store
-        tracker = store.get(self._ns + keys.TRACKER)
-        return (type(leaf) in self._commands and commanded_at is not None and commanded_at < self.backend.time
-                and bool(store.get(self._ns + keys.MANEUVER_FAILED_IN)) and not store.get(self._ns + keys.MANEUVER_DONE_IN)
-                and store.get(self._ns + keys.VEHICLE) is not None
-                and (keys.TRACKER not in getattr(leaf, "READS", ()) or (tracker is not None and tracker.frontier is not None)))
+        return (self._can_command(leaf) and commanded_at is not None and commanded_at < self.backend.time
+                and bool(store.get(self._ns + keys.MANEUVER_FAILED_IN)) and not store.get(self._ns + keys.MANEUVER_DONE_IN))
 
     def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
         """What ``leaf`` did in the tick that breaks its meaning: the maneuvers it commanded, or (NextPipe) its
@@ -282,10 +331,53 @@ class MissionHarness:
         if isinstance(leaf, TrackPipe):
             problems += [f"streamed {r!r}, but it must stream {self._reference.text}"
                          for r in self.backend.references[self._referenced:] if not self._reference.holds(r, situation)]
-        if self._failed_due and leaf.status == py_trees.common.Status.RUNNING and not new:
+        running = leaf.status == py_trees.common.Status.RUNNING
+        if self._failed_due and running and not new:
             problems.append("its maneuver failed and it runs on, but it commanded nothing: a failed maneuver must be "
                             "commanded again")
+        if self._can_start and running and getattr(leaf, "_commanded_at", None) is None:
+            problems.append("it runs without having commanded its maneuver, but it must command one once it has the "
+                            "vehicle state (and a last sighting): the vehicle goes on with whatever it did before")
+        if (isinstance(leaf, TrackPipe) and self._can_start and running
+                and len(self.backend.references) == self._referenced):
+            problems.append("it streamed no Reference this tick, but it must stream one every tick it tracks: the "
+                            "vehicle heads for a stale point")
+        if isinstance(leaf, InspectSegments):
+            problems += self._inspection_problems(leaf, new)
+        if isinstance(leaf, LocalSearch):
+            problems += self._search_deadline_problems(new, situation)
         return problems
+
+    def _inspection_problems(self, leaf: py_trees.behaviour.Behaviour, new: list[Any]) -> list[str]:
+        """The inspection ends only when its route is flown (its FollowPath done) or there is none to fly
+        (fewer than two stored points), with the camera off; it flies its FollowPaths with the camera on."""
+        problems = []
+        if leaf.status == py_trees.common.Status.SUCCESS:
+            if not self._inspection_may_end:
+                problems.append(f"it ended with a route of {len(self._waypoints)} points not flown, but it must fly "
+                                "its route (its FollowPath done) before it ends")
+            if self.ctx.camera_on:
+                problems.append("it ended with the camera still on, but it must turn it off as it ends")
+        elif any(m.kind == "follow_path" for m in new) and not self.ctx.camera_on:
+            problems.append("it flies its route with the camera off, but it must image it (camera on)")
+        return problems
+
+    def _search_deadline_problems(self, new: list[Any], situation: Situation) -> list[str]:
+        """A local search's deadline leaves time to fly its pattern at cruise speed (the search expires by it)."""
+        paths = [m for m in new if m.kind == "follow_path"]
+        tracker = situation.tracker
+        if not paths or tracker is None:
+            return []
+        pts = situation.path(paths[-1])
+        length = sum(math.dist(a, b) for a, b in itertools.pairwise(pts))
+        flight = length / self.ctx.scenario.vehicle.cruise_speed
+        deadline = getattr(tracker, "search_deadline", None)
+        left = None if deadline is None else deadline - self.backend.time
+        if left is None or not flight <= left <= 2.0 * flight + 300.0:
+            when = "never" if left is None else f"in {left:.0f} s"
+            return [f"its pattern takes {flight:.0f} s at cruise speed and the search expires {when}, but it must "
+                    "leave the pattern's flying time (at most twice it + 300 s)"]
+        return []
 
     def _decision_problems(self) -> list[str]:
         before = self._before
@@ -308,6 +400,20 @@ class MissionHarness:
             value = store[self._ns + key]
             out[key] = getattr(value, "value", value)
         return out
+
+
+def _arc_of(pts: list[tuple[float, float]], p: tuple[float, float]) -> float:
+    """Arc length along the polyline ``pts`` of the point nearest ``p``."""
+    best, best_arc, arc = math.inf, 0.0, 0.0
+    for (an, ae), (bn, be) in itertools.pairwise(pts):
+        dn, de = bn - an, be - ae
+        seg2 = dn * dn + de * de
+        f = min(max(((p[0] - an) * dn + (p[1] - ae) * de) / seg2, 0.0), 1.0) if seg2 > 0 else 0.0
+        d = math.hypot(an + f * dn - p[0], ae + f * de - p[1])
+        if d < best:
+            best, best_arc = d, arc + f * math.sqrt(seg2)
+        arc += math.sqrt(seg2)
+    return best_arc
 
 
 def _concrete(key: str, value: Value) -> Any:

@@ -81,6 +81,7 @@ class ScriptedDetection:
     lat: float = 0.0
     lon: float = 0.0
     score: float = 0.9
+    ground_range: float = 20.0  # m across the seabed from the track (the side-scan's, for the inspection's gate)
 
 
 @dataclass

@@ -39,9 +39,12 @@ class CodeReport:
             out += [f"  {m}" for m in self.leaves.first_mismatches(3)]
         if self.inputs is not None:
             keys = sorted({m.key for m in self.inputs.mismatches})
+            verdict = "all as meant" if self.inputs.ok else f"WRONG: {', '.join(keys) or 'the leaves raised'}"
             out.append(f"inputs against their meanings: {len(self.inputs.true_counts)} inputs, {self.inputs.ticks} ticks: "
-                       + ("all as meant" if not keys else f"WRONG: {', '.join(keys)}"))
+                       + verdict)
             out += [f"  {m}" for m in self.inputs.mismatches[:3]]
+            if self.inputs.raised is not None:
+                out.append(f"  the topics2bb leaves raised at {self.inputs.raised}")
         return out + [f"note: {n}" for n in self.notes]
 
     def to_json(self) -> dict[str, Any]:
@@ -52,7 +55,7 @@ class CodeReport:
         if self.inputs is not None:
             data["inputs"] = {"ok": self.inputs.ok, "inputs": sorted(self.inputs.true_counts), "ticks": self.inputs.ticks,
                               "unexercised": self.inputs.unexercised(),
-                              "mismatches": [str(m) for m in self.inputs.mismatches]}
+                              "mismatches": [str(m) for m in self.inputs.mismatches], "raised": self.inputs.raised}
         return data
 
 
@@ -72,7 +75,7 @@ def check_code(module: ModuleType, ticks: int, seed: int = 0) -> CodeReport:
     if input_subject is not None:
         harness, meanings = input_subject()
         inputs = check_inputs(harness, meanings, n=ticks, seed=seed)
-        if inputs.unexercised():
+        if inputs.raised is None and inputs.unexercised():
             notes.append(f"inputs whose meaning never changed in the check (weakly checked): {inputs.unexercised()}")
     else:
         notes.append(f"{module.__name__} has no input_subject(): the inputs were not checked against their meanings")

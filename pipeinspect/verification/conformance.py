@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import itertools
 import random
-from collections.abc import Mapping, Sequence
+import traceback
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Protocol
 
 import py_trees
@@ -141,10 +143,16 @@ def _check_leaf(
         return {v.name: rng.choice(domains[v.name]) for v in variables}
 
     def tick(values: dict[str, Value], history: int) -> None:
-        harness.prepare(rng, history == 0)
-        harness.concretise(leaf, values)
-        for _ in leaf.tick():
-            pass
+        try:
+            harness.prepare(rng, history == 0)
+            harness.concretise(leaf, values)
+            for _ in leaf.tick():
+                pass
+        except Exception as err:  # the code under check raised: a finding about it, not a failure of the check
+            report.ticks += 1
+            report.mismatches.append(Mismatch(leaf.name, dict(values), "raised", {}, [], history,
+                                              f"it raised {raised_where(err)}"))
+            raise _LeafRaised from err
         report.ticks += 1
         after = harness.read(bb_names)
         outs = list(abst.outcomes({r: values[r] for r in abst.reads}))
@@ -161,8 +169,35 @@ def _check_leaf(
 
     def fresh() -> None:
         if leaf.status != Status.INVALID:
-            leaf.stop(Status.INVALID)
+            try:
+                leaf.stop(Status.INVALID)
+            except Exception as err:
+                report.mismatches.append(Mismatch(leaf.name, {}, "raised", {}, [], 0, f"stopping it raised {raised_where(err)}"))
+                raise _LeafRaised from err
 
+    try:
+        _tick_histories(leaf, abst, domains, report, rng, n_random, tick, fresh, random_values)
+    except _LeafRaised:
+        return report  # the leaf's state is whatever the exception left: its check ends here
+    fresh()
+    return report
+
+
+class _LeafRaised(Exception):
+    pass
+
+
+def raised_where(err: BaseException) -> str:
+    """``TypeError: message (actions.py:123 in update)``: the exception and the innermost frame that raised it."""
+    frames = traceback.extract_tb(err.__traceback__)
+    where = f" ({Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
+    return f"{type(err).__name__}: {err}{where}"
+
+
+def _tick_histories(leaf: py_trees.behaviour.Behaviour, abst: LeafAbstraction, domains: dict[str, tuple[Value, ...]],
+                    report: LeafReport, rng: random.Random, n_random: int, tick: Callable[[dict[str, Value], int], None],
+                    fresh: Callable[[], None], random_values: Callable[[], dict[str, Value]]) -> None:
+    """Every combination of the leaf's reads (fresh and warm), then ``n_random`` ticks of random histories."""
     combos = list(itertools.islice(itertools.product(*[domains[r] for r in abst.reads]), EXHAUSTIVE_LIMIT + 1))
     if len(combos) <= EXHAUSTIVE_LIMIT:
         for combo in combos:
@@ -185,5 +220,3 @@ def _check_leaf(
             history = 0
         tick(random_values(), history)
         history += 1
-    fresh()
-    return report

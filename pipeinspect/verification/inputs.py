@@ -19,6 +19,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from .conformance import raised_where
+
 
 @dataclass(frozen=True)
 class InputMeaning:
@@ -59,10 +61,11 @@ class InputReport:
     ticks: int
     true_counts: dict[str, int]  # per input, the ticks at which its meaning held (both values must be seen)
     mismatches: list[InputMismatch] = field(default_factory=list)
+    raised: str | None = None  # the leaves raised at this tick (``raised_where``'s text): the check ended there
 
     @property
     def ok(self) -> bool:
-        return not self.mismatches
+        return not self.mismatches and self.raised is None
 
     def unexercised(self) -> list[str]:
         """Inputs whose meaning was always true or always false over the run: not really checked."""
@@ -77,7 +80,11 @@ def check_inputs(
     keys = [m.key for m in meanings]
     report = InputReport(0, dict.fromkeys(keys, 0))
     for tick in range(n):
-        obs = harness.observe(rng)
+        try:
+            obs = harness.observe(rng)
+        except Exception as err:  # the leaves under check raised: a finding about them, not a failure of the check
+            report.raised = f"tick {tick}: {raised_where(err)}"
+            break
         written = harness.read(keys)
         report.ticks += 1
         for m in meanings:

@@ -53,3 +53,39 @@ def test_an_undeclared_read_is_caught() -> None:
     patch_leaf(leaf.name, update)(root)
     report = check_tree(root, env, harness, n_random=300, only=[leaf.name])
     assert not report.ok and "reversed=1" in str(report.first_mismatches(1)[0])
+
+
+def test_a_leaf_that_raises_is_a_finding_that_names_the_exception_and_the_line() -> None:
+    """A leaf's code raising mid-check (a slip in a branch only some inputs reach) is reported as that leaf's
+    mismatch, with the exception and where it was raised, and the check goes on with the other leaves."""
+    root, env, harness = conformance_subject()
+    failsafe = next(n for n in root.iterate() if type(n).__name__ == "FailsafeNeeded")
+
+    def update(self):  # type: ignore[no-untyped-def]
+        if self.get(keys.BATTERY_LOW_IN, False):
+            return {}["no such key"]
+        return type(self).update(self)
+
+    patch_leaf(failsafe.name, update)(root)
+    surface = next(n for n in root.iterate() if type(n).__name__ == "Surface")
+    report = check_tree(root, env, harness, n_random=200, only=[failsafe.name, surface.name])
+    [bad] = [r for r in report.leaves if r.mismatches]
+    assert bad.leaf == failsafe.name and len(bad.mismatches) == 1
+    text = str(bad.mismatches[0])
+    assert "batteryLow=1" in text and "it raised KeyError: 'no such key' (test_conformance.py:" in text, text
+    assert next(r for r in report.leaves if r.leaf == surface.name).ticks >= 200
+
+
+def test_verify_reports_a_raising_input_leaf_as_a_finding_not_an_internal_error(monkeypatch: pytest.MonkeyPatch,
+                                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from pipeinspect.mission.behaviours.topics import Zones2BB
+    from pipeinspect.verification.cli import main
+
+    def read(self):  # type: ignore[no-untyped-def]
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(Zones2BB, "read", read)
+    assert main(["--code-ticks", "50"]) == 1
+    out = capsys.readouterr().out
+    assert "the topics2bb leaves raised at tick 0: ZeroDivisionError: float division by zero (test_conformance.py:" in out
+    assert "internal error" not in out
