@@ -4,7 +4,8 @@ Samples ``--mutants`` edits (``pipeinspect.verification.source_mutants``: compar
 arithmetic operators, ``not``, constants, ``Status`` members, deleted statements) from the leaves'
 modules, puts each in a copy of the package (hard links, one file rewritten) and runs
 ``pipeinspect verify --json`` there. A mutant is *killed* when verify fails (a property violated,
-a leaf or an input that does not conform, an error), *hangs* past ``--timeout``, or *survives*.
+a leaf or an input that does not conform, a leaf that raises or never returns), *hangs* past
+``--timeout`` (verify itself stuck), or *survives*.
 Some survivors are equivalent (a default never used, a bound never reached) or change only how
 well the mission flies (how far a correction moves the route), which no verification of the tree
 can see; the list printed says which lines they are, to read.

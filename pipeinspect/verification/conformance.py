@@ -19,10 +19,13 @@ the abstract valuation holds, and reads the model variables back after the tick.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import random
+import signal
+import threading
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -144,10 +147,11 @@ def _check_leaf(
 
     def tick(values: dict[str, Value], history: int) -> None:
         try:
-            harness.prepare(rng, history == 0)
-            harness.concretise(leaf, values)
-            for _ in leaf.tick():
-                pass
+            with tick_deadline():
+                harness.prepare(rng, history == 0)
+                harness.concretise(leaf, values)
+                for _ in leaf.tick():
+                    pass
         except Exception as err:  # the code under check raised: a finding about it, not a failure of the check
             report.ticks += 1
             report.mismatches.append(Mismatch(leaf.name, dict(values), "raised", {}, [], history,
@@ -187,9 +191,37 @@ class _LeafRaised(Exception):
     pass
 
 
+TICK_DEADLINE = 10.0  # s: a tick of one leaf takes milliseconds; one this long does not end
+
+
+class TickOverran(Exception):
+    """The code under check did not return within TICK_DEADLINE s (an endless loop, a wait that never ends)."""
+
+
+@contextlib.contextmanager
+def tick_deadline(seconds: float | None = None) -> Iterator[None]:
+    """Raise :class:`TickOverran` where the code is after ``seconds`` (default TICK_DEADLINE; SIGALRM: the main
+    thread only, else no limit)."""
+    seconds = TICK_DEADLINE if seconds is None else seconds
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
+        yield
+        return
+
+    def overran(_signum: int, _frame: object) -> None:
+        raise TickOverran(f"no return within {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, overran)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 def raised_where(err: BaseException) -> str:
     """``TypeError: message (actions.py:123 in update)``: the exception and the innermost frame that raised it."""
-    frames = traceback.extract_tb(err.__traceback__)
+    frames = [f for f in traceback.extract_tb(err.__traceback__) if f.filename != __file__]  # not the deadline's handler
     where = f" ({Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
     return f"{type(err).__name__}: {err}{where}"
 

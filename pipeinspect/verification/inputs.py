@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from .conformance import raised_where
+from .conformance import raised_where, tick_deadline
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,8 @@ def check_inputs(
     report = InputReport(0, dict.fromkeys(keys, 0))
     for tick in range(n):
         try:
-            obs = harness.observe(rng)
+            with tick_deadline():
+                obs = harness.observe(rng)
         except Exception as err:  # the leaves under check raised: a finding about them, not a failure of the check
             report.raised = f"tick {tick}: {raised_where(err)}"
             break

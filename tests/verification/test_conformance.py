@@ -89,3 +89,24 @@ def test_verify_reports_a_raising_input_leaf_as_a_finding_not_an_internal_error(
     out = capsys.readouterr().out
     assert "the topics2bb leaves raised at tick 0: ZeroDivisionError: float division by zero (test_conformance.py:" in out
     assert "internal error" not in out
+
+
+def test_a_leaf_that_never_returns_is_a_finding(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An endless loop in a leaf's code (a ring spacing of 0 m in a while loop) ends that leaf's check, named,
+    instead of hanging verify."""
+    from pipeinspect.verification import conformance
+
+    monkeypatch.setattr(conformance, "TICK_DEADLINE", 0.3)
+    root, env, harness = conformance_subject()
+    failsafe = next(n for n in root.iterate() if type(n).__name__ == "FailsafeNeeded")
+
+    def update(self):  # type: ignore[no-untyped-def]
+        radius = 0.0
+        while radius < 100.0:
+            radius += 0.0
+        return type(self).update(self)
+
+    patch_leaf(failsafe.name, update)(root)
+    report = check_tree(root, env, harness, n_random=50, only=[failsafe.name])
+    [m] = report.leaves[0].mismatches
+    assert "it raised TickOverran: no return within 0.3 s (test_conformance.py:" in str(m) and "in update)" in str(m)
