@@ -24,6 +24,7 @@ import itertools
 import random
 import signal
 import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -147,11 +148,10 @@ def _check_leaf(
 
     def tick(values: dict[str, Value], history: int) -> None:
         try:
-            with tick_deadline():
-                harness.prepare(rng, history == 0)
-                harness.concretise(leaf, values)
-                for _ in leaf.tick():
-                    pass
+            harness.prepare(rng, history == 0)
+            harness.concretise(leaf, values)
+            for _ in leaf.tick():
+                pass
         except Exception as err:  # the code under check raised: a finding about it, not a failure of the check
             report.ticks += 1
             report.mismatches.append(Mismatch(leaf.name, dict(values), "raised", {}, [], history,
@@ -180,7 +180,8 @@ def _check_leaf(
                 raise _LeafRaised from err
 
     try:
-        _tick_histories(leaf, abst, domains, report, rng, n_random, tick, fresh, random_values)
+        with deadline():
+            _tick_histories(leaf, abst, domains, report, rng, n_random, tick, fresh, random_values)
     except _LeafRaised:
         return report  # the leaf's state is whatever the exception left: its check ends here
     fresh()
@@ -191,18 +192,20 @@ class _LeafRaised(Exception):
     pass
 
 
-TICK_DEADLINE = 10.0  # s: a tick of one leaf takes milliseconds; one this long does not end
+CHECK_DEADLINE = 60.0  # s for all the ticks of one leaf's check (a fraction of a second as a rule): past it, one never ended
 
 
 class TickOverran(Exception):
-    """The code under check did not return within TICK_DEADLINE s (an endless loop, a wait that never ends)."""
+    """The code under check did not return in time (an endless loop, a wait that never ends)."""
 
 
 @contextlib.contextmanager
-def tick_deadline(seconds: float | None = None) -> Iterator[None]:
-    """Raise :class:`TickOverran` where the code is after ``seconds`` (default TICK_DEADLINE; SIGALRM: the main
-    thread only, else no limit)."""
-    seconds = TICK_DEADLINE if seconds is None else seconds
+def deadline(seconds: float | None = None) -> Iterator[None]:
+    """Raise :class:`TickOverran` wherever the code is after ``seconds`` (default CHECK_DEADLINE).
+
+    SIGALRM, so the main thread only (elsewhere there is no limit). An alarm already set (pytest-timeout's, a
+    campaign task's) is put back as it was, less the time spent here; one due sooner is left alone."""
+    seconds = CHECK_DEADLINE if seconds is None else seconds
     if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
         yield
         return
@@ -210,13 +213,21 @@ def tick_deadline(seconds: float | None = None) -> Iterator[None]:
     def overran(_signum: int, _frame: object) -> None:
         raise TickOverran(f"no return within {seconds:g} s")
 
-    previous = signal.signal(signal.SIGALRM, overran)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    outer_handler = signal.signal(signal.SIGALRM, overran)
+    outer_delay, outer_interval = signal.setitimer(signal.ITIMER_REAL, seconds)
+    t0 = time.monotonic()
+    if 0.0 < outer_delay <= seconds:  # the outer alarm comes first: it stays in charge
+        signal.setitimer(signal.ITIMER_REAL, outer_delay, outer_interval)
+        signal.signal(signal.SIGALRM, outer_handler)
+        yield
+        return
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.signal(signal.SIGALRM, outer_handler)
+        if outer_delay > 0.0:
+            signal.setitimer(signal.ITIMER_REAL, max(outer_delay - (time.monotonic() - t0), 1e-3), outer_interval)
 
 
 def raised_where(err: BaseException) -> str:

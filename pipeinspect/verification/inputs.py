@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from .conformance import raised_where, tick_deadline
+from .conformance import TickOverran, deadline, raised_where
 
 
 @dataclass(frozen=True)
@@ -79,13 +79,23 @@ def check_inputs(
     rng = random.Random(seed)
     keys = [m.key for m in meanings]
     report = InputReport(0, dict.fromkeys(keys, 0))
+    try:
+        with deadline():
+            _observe(harness, meanings, n, rng, report, max_mismatches)
+    except TickOverran as err:
+        report.raised = f"tick {report.ticks}: {raised_where(err)}"
+    return report
+
+
+def _observe(harness: InputHarness, meanings: Sequence[InputMeaning], n: int, rng: random.Random, report: InputReport,
+             max_mismatches: int) -> None:
+    keys = [m.key for m in meanings]
     for tick in range(n):
         try:
-            with tick_deadline():
-                obs = harness.observe(rng)
+            obs = harness.observe(rng)
         except Exception as err:  # the leaves under check raised: a finding about them, not a failure of the check
             report.raised = f"tick {tick}: {raised_where(err)}"
-            break
+            return
         written = harness.read(keys)
         report.ticks += 1
         for m in meanings:
@@ -93,4 +103,3 @@ def check_inputs(
             report.true_counts[m.key] += meant
             if bool(written[m.key]) != meant and len(report.mismatches) < max_mismatches:
                 report.mismatches.append(InputMismatch(m.key, m.text, str(obs), bool(written[m.key]), meant, tick))
-    return report

@@ -7,6 +7,8 @@ preemptions; the concretisation is ``MissionHarness``'s (see its docstring for w
 
 from __future__ import annotations
 
+import signal
+
 import py_trees
 import pytest
 
@@ -93,10 +95,10 @@ def test_verify_reports_a_raising_input_leaf_as_a_finding_not_an_internal_error(
 
 def test_a_leaf_that_never_returns_is_a_finding(monkeypatch: pytest.MonkeyPatch) -> None:
     """An endless loop in a leaf's code (a ring spacing of 0 m in a while loop) ends that leaf's check, named,
-    instead of hanging verify."""
+    instead of hanging verify; an alarm set outside (pytest-timeout's) is put back."""
     from pipeinspect.verification import conformance
 
-    monkeypatch.setattr(conformance, "TICK_DEADLINE", 0.3)
+    monkeypatch.setattr(conformance, "CHECK_DEADLINE", 0.3)
     root, env, harness = conformance_subject()
     failsafe = next(n for n in root.iterate() if type(n).__name__ == "FailsafeNeeded")
 
@@ -110,3 +112,6 @@ def test_a_leaf_that_never_returns_is_a_finding(monkeypatch: pytest.MonkeyPatch)
     report = check_tree(root, env, harness, n_random=50, only=[failsafe.name])
     [m] = report.leaves[0].mismatches
     assert "it raised TickOverran: no return within 0.3 s (test_conformance.py:" in str(m) and "in update)" in str(m)
+    outer = signal.setitimer(signal.ITIMER_REAL, 0.0)  # what pytest-timeout had set, if it runs by SIGALRM
+    signal.setitimer(signal.ITIMER_REAL, *outer)
+    assert outer[0] == 0.0 or outer[0] > 100.0, outer
