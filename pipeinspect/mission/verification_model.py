@@ -30,7 +30,7 @@ from pipeinspect.mission.meanings import (
     mission_reference_meaning,
     next_pipe_decision,
 )
-from pipeinspect.mission.tracker import StoredPosition
+from pipeinspect.mission.tracker import KnownPipe, StoredPosition
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.perception.camera_offset import CameraSighting
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetection, ScriptedDetections
@@ -173,7 +173,8 @@ class MissionHarness:
       ``budgetShort`` (not a model input: the survey's abstraction may end at any tick); at the start of some
       histories (a fresh leaf; about one in seven) the vehicle moves to a random pose at depth, the detector delivers
       0–5 detections along a random straight pipe (the tracker is empty, has a frontier, or a
-      line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints;
+      line) through the real topics2bb leaves, and the inspection list gets 0–4 waypoints; about one tracker in
+      three has inspected a pipe that others were seen crossing (the survey resumes at a crossing);
     * every maneuver a leaf commands, and every Reference TrackPipe streams, is held to its meaning
       (:func:`mission_command_meanings`, :func:`mission_reference_meaning`: the kind of maneuver, its
       depth or altitude, speed and place), which no abstraction states; a maneuver leaf that runs with the
@@ -235,6 +236,11 @@ class MissionHarness:
         for t in self.topics:  # the real subscribers fill vehicle_state, tracker, maneuver_state …
             for _ in t.tick():
                 pass
+        tracker = self._store.get(self._ns + keys.TRACKER)
+        if tracker is not None and rng.random() < 0.3:  # a pipe inspected already, and others seen crossing it
+            tracker.known.append(KnownPipe(((-5000.0, -5000.0), (-5000.0, -4900.0)), None, None, None))
+            tracker.crossings = [(rng.uniform(0, 200), rng.uniform(0, 200), rng.uniform(-3.14, 3.14))
+                                 for _ in range(rng.randrange(1, 3))]
         self._waypoints = [(n0 + 10.0 * k, e0) for k in range(rng.randrange(5))]
 
     def concretise(self, leaf: py_trees.behaviour.Behaviour, values: Any) -> None:
