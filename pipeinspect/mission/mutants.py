@@ -317,6 +317,10 @@ def _camera_left_off(leaf: Any) -> None:
     leaf._follow = follow
 
 
+def _camera_kept_on_when_stopped(leaf: Any) -> None:
+    leaf.terminate = lambda _new_status: None
+
+
 def _search_expires_at_once(leaf: Any) -> None:
     real = leaf.update
 
@@ -382,6 +386,8 @@ COMMAND_MUTANTS = (
      _leaf_changed(InspectSegments, _ends_with_two_points)),
     ("inspection_camera_off", "the inspection flies its route with the camera off", InspectSegments,
      _leaf_changed(InspectSegments, _camera_left_off)),
+    ("inspection_camera_on_when_stopped", "the inspection, preempted, leaves the camera on", InspectSegments,
+     _leaf_changed(InspectSegments, _camera_kept_on_when_stopped)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
      _leaf_changed(LocalSearch, _search_expires_at_once)),
 )

@@ -181,7 +181,7 @@ class MissionHarness:
       vehicle state (and, if it reads one, a tracker with a last sighting) must have commanded its
       maneuver, and command it again once it failed; TrackPipe streams a Reference every such tick;
       the inspection ends only with its route flown (or fewer than two points), flies with the camera on
-      and ends with it off; a local search's deadline leaves time to fly its pattern; and NextPipe's
+      and ends with it off (stopped too); a local search's deadline leaves time to fly its pattern; and NextPipe's
       decision is held to :func:`next_pipe_decision` (its tracker given a flown track, and a cost to
       budget, half the time each);
     * while the inspection runs, the vehicle moves on along its FollowPath and the camera and side-scan
@@ -209,6 +209,7 @@ class MissionHarness:
         self._failed_due = False
         self._can_start = False
         self._inspection_may_end = True
+        self._stopped_with_camera = False
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
         self._rng: Any = None
@@ -258,6 +259,9 @@ class MissionHarness:
         self._referenced = len(self.backend.references)
         self._failed_due = self._must_command_again(leaf)
         self._can_start = self._can_command(leaf)
+        # A stopped inspection (preempted by the fail-safe, say) must have turned the camera off.
+        self._stopped_with_camera = (isinstance(leaf, InspectSegments) and leaf.status == py_trees.common.Status.INVALID
+                                     and self.ctx.camera_on)
         if isinstance(leaf, InspectSegments):  # what lets it end (ManeuverLeaf.done, on the leaf as it enters the tick)
             commanded = getattr(leaf, "_commanded_at", None) if leaf.status == py_trees.common.Status.RUNNING else None
             self._inspection_may_end = len(self._waypoints) < 2 or bool(commanded is not None and leaf._fixing) or (
@@ -358,6 +362,8 @@ class MissionHarness:
         """The inspection ends only when its route is flown (its FollowPath done) or there is none to fly
         (fewer than two stored points), with the camera off; it flies its FollowPaths with the camera on."""
         problems = []
+        if self._stopped_with_camera:
+            problems.append("it was stopped with the camera on, but it must turn it off when it is stopped")
         if leaf.status == py_trees.common.Status.SUCCESS:
             if not self._inspection_may_end:
                 problems.append(f"it ended with a route of {len(self._waypoints)} points not flown, but it must fly "
