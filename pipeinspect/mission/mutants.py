@@ -321,6 +321,24 @@ def _camera_kept_on_when_stopped(leaf: Any) -> None:
     leaf.terminate = lambda _new_status: None
 
 
+def _waits_after_its_fix(leaf: Any) -> None:
+    """Once its GPS fix ends, the leaf takes its old maneuver for running: it commands nothing more."""
+    real_finish, real_command = leaf.fix.finish, leaf.command
+    waiting = [False]
+
+    def finish(*args: Any) -> Any:
+        waiting[0] = True
+        return real_finish(*args)
+
+    def command(maneuver: Any) -> None:
+        if waiting[0] and maneuver.kind != "popup":
+            leaf._commanded_at = leaf.now()
+            return
+        real_command(maneuver)
+
+    leaf.fix.finish, leaf.command = finish, command
+
+
 def _search_expires_at_once(leaf: Any) -> None:
     real = leaf.update
 
@@ -388,6 +406,8 @@ COMMAND_MUTANTS = (
      _leaf_changed(InspectSegments, _camera_left_off)),
     ("inspection_camera_on_when_stopped", "the inspection, preempted, leaves the camera on", InspectSegments,
      _leaf_changed(InspectSegments, _camera_kept_on_when_stopped)),
+    ("return_waits_after_fix", "after its GPS fix the return to the last known position commands nothing",
+     ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _waits_after_its_fix)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
      _leaf_changed(LocalSearch, _search_expires_at_once)),
 )

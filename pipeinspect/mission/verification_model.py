@@ -179,7 +179,7 @@ class MissionHarness:
       (:func:`mission_command_meanings`, :func:`mission_reference_meaning`: the kind of maneuver, its
       depth or altitude, speed and place), which no abstraction states; a maneuver leaf that runs with the
       vehicle state (and, if it reads one, a tracker with a last sighting) must have commanded its
-      maneuver, and command it again once it failed; TrackPipe streams a Reference every such tick;
+      maneuver, command it again once it failed, and once its GPS fix ended; TrackPipe streams a Reference every such tick;
       the inspection ends only with its route flown (or fewer than two points), flies with the camera on
       and ends with it off (stopped too); a local search's deadline leaves time to fly its pattern; and NextPipe's
       decision is held to :func:`next_pipe_decision` (its tracker given a flown track, and a cost to
@@ -210,6 +210,7 @@ class MissionHarness:
         self._can_start = False
         self._inspection_may_end = True
         self._stopped_with_camera = False
+        self._fix_over = False
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
         self._rng: Any = None
@@ -259,6 +260,13 @@ class MissionHarness:
         self._referenced = len(self.backend.references)
         self._failed_due = self._must_command_again(leaf)
         self._can_start = self._can_command(leaf)
+        # A GPS fix (the leaf's own PopUp) that ended before this tick: the leaf must go on with its own maneuver.
+        last = self.backend.executed[-1] if self.backend.executed else None
+        self._fix_over = (leaf.status == py_trees.common.Status.RUNNING and bool(getattr(leaf, "_fixing", False))
+                          and self._can_command(leaf)
+                          and last is not None and last.kind == "popup"
+                          and (bool(store[self._ns + keys.MANEUVER_DONE_IN]) or bool(store[self._ns + keys.MANEUVER_FAILED_IN]))
+                          and getattr(leaf, "_commanded_at", None) is not None and leaf._commanded_at < self.backend.time)
         # A stopped inspection (preempted by the fail-safe, say) must have turned the camera off.
         self._stopped_with_camera = (isinstance(leaf, InspectSegments) and leaf.status == py_trees.common.Status.INVALID
                                      and self.ctx.camera_on)
@@ -345,6 +353,9 @@ class MissionHarness:
         if self._failed_due and running and not new:
             problems.append("its maneuver failed and it runs on, but it commanded nothing: a failed maneuver must be "
                             "commanded again")
+        if self._fix_over and running and not new:
+            problems.append("its GPS fix ended and it runs on, but it must command its own maneuver again: the "
+                            "vehicle waits at the surface")
         if self._can_start and running and getattr(leaf, "_commanded_at", None) is None:
             problems.append("it runs without having commanded its maneuver, but it must command one once it has the "
                             "vehicle state (and a last sighting): the vehicle goes on with whatever it did before")
