@@ -262,11 +262,12 @@ class MissionHarness:
         self._can_start = self._can_command(leaf)
         # A GPS fix (the leaf's own PopUp) that ended before this tick: the leaf must go on with its own maneuver.
         last = self.backend.executed[-1] if self.backend.executed else None
+        commanded_at = getattr(leaf, "_commanded_at", None)
         self._fix_over = (leaf.status == py_trees.common.Status.RUNNING and bool(getattr(leaf, "_fixing", False))
                           and self._can_command(leaf)
                           and last is not None and last.kind == "popup"
                           and (bool(store[self._ns + keys.MANEUVER_DONE_IN]) or bool(store[self._ns + keys.MANEUVER_FAILED_IN]))
-                          and getattr(leaf, "_commanded_at", None) is not None and leaf._commanded_at < self.backend.time)
+                          and commanded_at is not None and commanded_at < self.backend.time)
         # A stopped inspection (preempted by the fail-safe, say) must have turned the camera off.
         self._stopped_with_camera = (isinstance(leaf, InspectSegments) and leaf.status == py_trees.common.Status.INVALID
                                      and self.ctx.camera_on)
