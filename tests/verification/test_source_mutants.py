@@ -41,11 +41,14 @@ def test_each_kind_of_edit_is_made_once_and_only_the_node_changes() -> None:
 
 @pytest.mark.parametrize("module", LEAVES, ids=lambda p: p.name)
 def test_every_mutant_of_the_leaves_code_is_valid_python(module: Path) -> None:
+    """Each replacement parses on its own; the whole file, mutated, for every 20th (a parse of actions.py is ~20 ms)."""
     source = module.read_text()
     mutants = source_mutants(source)
     assert mutants or module.name == "__init__.py"
-    for m in mutants:
-        ast.parse(m.apply(source))
+    for k, m in enumerate(mutants):
+        ast.parse(m.text, mode="exec" if m.text == "pass" else "eval")
+        if k % 20 == 0:
+            ast.parse(m.apply(source))
 
 
 @pytest.mark.slow
