@@ -427,7 +427,8 @@ class MissionHarness:
 
 
 def _arc_of(pts: list[tuple[float, float]], p: tuple[float, float]) -> float:
-    """Arc length along the polyline ``pts`` of the point nearest ``p``."""
+    """Arc length along the polyline ``pts`` of the point nearest ``p``. (Not the inspection's own ``_project``:
+    the harness must not move the vehicle with the code under check, whose bugs would move it along.)"""
     best, best_arc, arc = math.inf, 0.0, 0.0
     for (an, ae), (bn, be) in itertools.pairwise(pts):
         dn, de = bn - an, be - ae
