@@ -339,6 +339,23 @@ def _waits_after_its_fix(leaf: Any) -> None:
     leaf.fix.finish, leaf.command = finish, command
 
 
+def _tracking_on_no_side(leaf: Any) -> None:
+    """TrackPipe without ``start_tracking``: no travel direction or side picked for the pipe."""
+    real = leaf.update
+
+    def update(self: Any) -> Any:
+        tracker = self.get(keys.TRACKER)
+        if tracker is None:
+            return real()
+        tracker.start_tracking = lambda *_args: None
+        try:
+            return real()
+        finally:
+            del tracker.start_tracking
+
+    leaf.update = types.MethodType(update, leaf)
+
+
 def _search_expires_at_once(leaf: Any) -> None:
     real = leaf.update
 
@@ -398,6 +415,8 @@ COMMAND_MUTANTS = (
     ("local_search_never_commands", "the local search never commands its pattern", LocalSearch,
      _leaf_changed(LocalSearch, _never_commands)),
     ("tracking_streams_nothing", "TrackPipe streams no References", TrackPipe, _leaf_changed(TrackPipe, _streams_nothing)),
+    ("tracking_on_no_side", "TrackPipe never picks the side of the pipe it tracks on", TrackPipe,
+     _leaf_changed(TrackPipe, _tracking_on_no_side)),
     ("approach_to_the_standoff", "the approach aims at the stand-off point, not ahead along the pipe", ApproachPipe,
      _command_rewritten(ApproachPipe, _aims_at_the_standoff)),
     ("inspection_skips_two_points", "a two-point inspection route ends at once (<= 2 for < 2)", InspectSegments,

@@ -179,7 +179,8 @@ class MissionHarness:
       (:func:`mission_command_meanings`, :func:`mission_reference_meaning`: the kind of maneuver, its
       depth or altitude, speed and place), which no abstraction states; a maneuver leaf that runs with the
       vehicle state (and, if it reads one, a tracker with a last sighting) must have commanded its
-      maneuver, command it again once it failed, and once its GPS fix ended; TrackPipe streams a Reference every such tick;
+      maneuver, command it again once it failed, and once its GPS fix ended; TrackPipe streams a Reference every such tick
+      and tracks on a side of the pipe;
       the inspection ends only with its route flown (or fewer than two points), flies with the camera on
       and ends with it off (stopped too); a local search's deadline leaves time to fly its pattern; and NextPipe's
       decision is held to :func:`next_pipe_decision` (its tracker given a flown track, and a cost to
@@ -364,6 +365,11 @@ class MissionHarness:
                 and len(self.backend.references) == self._referenced):
             problems.append("it streamed no Reference this tick, but it must stream one every tick it tracks: the "
                             "vehicle heads for a stale point")
+        tracker = situation.tracker
+        if (isinstance(leaf, TrackPipe) and running and tracker is not None and tracker.direction is not None
+                and tracker.frontier is not None and tracker.side not in (-1.0, 1.0)):
+            problems.append("it tracks a pipe of known direction on no side of it, but it must pick the side to "
+                            "track at the stand-off (PipeTracker.start_tracking)")
         if isinstance(leaf, InspectSegments):
             problems += self._inspection_problems(leaf, new)
         if isinstance(leaf, LocalSearch):
