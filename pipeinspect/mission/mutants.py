@@ -223,11 +223,11 @@ def _failure_ignored(cls: type) -> Callable[[Tree], None]:
     return apply
 
 
-def _next_pipe_changed(change: Callable[[Any, Callable[[], Any]], Any]) -> Callable[[Tree], None]:
-    """NextPipe's ``update()`` run through ``change(leaf, real_update)``."""
+def _update_changed(cls: type, change: Callable[[Any, Callable[[], Any]], Any]) -> Callable[[Tree], None]:
+    """The ``update()`` of the tree's leaf of class ``cls`` run through ``change(leaf, real_update)``."""
 
     def apply(root: Tree) -> None:
-        leaf = _leaf_of(root, NextPipe)
+        leaf = _leaf_of(root, cls)
         if leaf is None:
             return
         real = leaf.update
@@ -293,18 +293,13 @@ def _aims_at_the_standoff(leaf: Any, m: Any) -> Any:
     return dataclasses.replace(m, lat=lat, lon=lon)
 
 
-def _ends_with_two_points(leaf: Any) -> None:
+def _ends_with_two_points(leaf: Any, real: Callable[[], Any]) -> Any:
     """``len(waypoints) <= 2`` for ``< 2``: a straight pipe's two-point route is never flown."""
-    real = leaf.update
-
-    def update(self: Any) -> Any:
-        if len(self.get(keys.INSPECTION) or []) <= 2:
-            self.ctx.camera_on = False
-            self.set(keys.PHASE, keys.Phase.END)
-            return Status.SUCCESS
-        return real()
-
-    leaf.update = types.MethodType(update, leaf)
+    if len(leaf.get(keys.INSPECTION) or []) <= 2:
+        leaf.ctx.camera_on = False
+        leaf.set(keys.PHASE, keys.Phase.END)
+        return Status.SUCCESS
+    return real()
 
 
 def _camera_left_off(leaf: Any) -> None:
@@ -339,42 +334,32 @@ def _waits_after_its_fix(leaf: Any) -> None:
     leaf.fix.finish, leaf.command = finish, command
 
 
-def _tracking_on_no_side(leaf: Any) -> None:
+def _tracking_on_no_side(leaf: Any, real: Callable[[], Any]) -> Any:
     """TrackPipe without ``start_tracking``: no travel direction or side picked for the pipe."""
-    real = leaf.update
-
-    def update(self: Any) -> Any:
-        tracker = self.get(keys.TRACKER)
-        if tracker is None:
-            return real()
-        tracker.start_tracking = lambda *_args: None
-        try:
-            return real()
-        finally:
-            del tracker.start_tracking
-
-    leaf.update = types.MethodType(update, leaf)
+    tracker = leaf.get(keys.TRACKER)
+    if tracker is None:
+        return real()
+    tracker.start_tracking = lambda *_args: None
+    try:
+        return real()
+    finally:
+        del tracker.start_tracking
 
 
-def _search_expires_at_once(leaf: Any) -> None:
-    real = leaf.update
-
-    def update(self: Any) -> Any:
-        status = real()
-        tracker = self.get(keys.TRACKER)
-        if tracker is not None and self._commanded_at == self.now():
-            tracker.search_deadline = self.now()
-        return status
-
-    leaf.update = types.MethodType(update, leaf)
+def _search_expires_at_once(leaf: Any, real: Callable[[], Any]) -> Any:
+    status = real()
+    tracker = leaf.get(keys.TRACKER)
+    if tracker is not None and leaf._commanded_at == leaf.now():
+        tracker.search_deadline = leaf.now()
+    return status
 
 
 DECISION_MUTANTS = (
     ("next_pipe_ignores_budget", "another pipe searched for when the budget no longer covers one",
-     _next_pipe_changed(_ignoring_budget)),
+     _update_changed(NextPipe, _ignoring_budget)),
     ("next_pipe_keeps_false_tracks", "a track of false alarms taken for an inspected pipe",
-     _next_pipe_changed(_keeping_false_tracks)),
-    ("next_pipe_ignores_policy", "another pipe searched for beyond mission.pipelines", _next_pipe_changed(_wanting_every_pipe)),
+     _update_changed(NextPipe, _keeping_false_tracks)),
+    ("next_pipe_ignores_policy", "another pipe searched for beyond mission.pipelines", _update_changed(NextPipe, _wanting_every_pipe)),
 )
 
 
@@ -416,11 +401,11 @@ COMMAND_MUTANTS = (
      _leaf_changed(LocalSearch, _never_commands)),
     ("tracking_streams_nothing", "TrackPipe streams no References", TrackPipe, _leaf_changed(TrackPipe, _streams_nothing)),
     ("tracking_on_no_side", "TrackPipe never picks the side of the pipe it tracks on", TrackPipe,
-     _leaf_changed(TrackPipe, _tracking_on_no_side)),
+     _update_changed(TrackPipe, _tracking_on_no_side)),
     ("approach_to_the_standoff", "the approach aims at the stand-off point, not ahead along the pipe", ApproachPipe,
      _command_rewritten(ApproachPipe, _aims_at_the_standoff)),
     ("inspection_skips_two_points", "a two-point inspection route ends at once (<= 2 for < 2)", InspectSegments,
-     _leaf_changed(InspectSegments, _ends_with_two_points)),
+     _update_changed(InspectSegments, _ends_with_two_points)),
     ("inspection_camera_off", "the inspection flies its route with the camera off", InspectSegments,
      _leaf_changed(InspectSegments, _camera_left_off)),
     ("inspection_camera_on_when_stopped", "the inspection, preempted, leaves the camera on", InspectSegments,
@@ -428,7 +413,7 @@ COMMAND_MUTANTS = (
     ("return_waits_after_fix", "after its GPS fix the return to the last known position commands nothing",
      ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _waits_after_its_fix)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
-     _leaf_changed(LocalSearch, _search_expires_at_once)),
+     _update_changed(LocalSearch, _search_expires_at_once)),
 )
 
 

@@ -259,23 +259,24 @@ class MissionHarness:
             self._fly_inspection()
         self._executed = len(self.backend.executed)
         self._referenced = len(self.backend.references)
-        self._failed_due = self._must_command_again(leaf)
         self._can_start = self._can_command(leaf)
+        self._failed_due = self._must_command_again(leaf)
+        # What the leaf had commanded as it enters the tick (a stopped leaf is initialised afresh by it).
+        running = leaf.status == py_trees.common.Status.RUNNING
+        commanded_at = getattr(leaf, "_commanded_at", None) if running else None
+        reported = commanded_at is not None and commanded_at < self.backend.time
+        done = bool(store[self._ns + keys.MANEUVER_DONE_IN])
         # A GPS fix (the leaf's own PopUp) that ended before this tick: the leaf must go on with its own maneuver.
         last = self.backend.executed[-1] if self.backend.executed else None
-        commanded_at = getattr(leaf, "_commanded_at", None)
-        self._fix_over = (leaf.status == py_trees.common.Status.RUNNING and bool(getattr(leaf, "_fixing", False))
-                          and self._can_command(leaf)
+        self._fix_over = (self._can_start and reported and bool(getattr(leaf, "_fixing", False))
                           and last is not None and last.kind == "popup"
-                          and (bool(store[self._ns + keys.MANEUVER_DONE_IN]) or bool(store[self._ns + keys.MANEUVER_FAILED_IN]))
-                          and commanded_at is not None and commanded_at < self.backend.time)
+                          and (done or bool(store[self._ns + keys.MANEUVER_FAILED_IN])))
         # A stopped inspection (preempted by the fail-safe, say) must have turned the camera off.
         self._stopped_with_camera = (isinstance(leaf, InspectSegments) and leaf.status == py_trees.common.Status.INVALID
                                      and self.ctx.camera_on)
-        if isinstance(leaf, InspectSegments):  # what lets it end (ManeuverLeaf.done, on the leaf as it enters the tick)
-            commanded = getattr(leaf, "_commanded_at", None) if leaf.status == py_trees.common.Status.RUNNING else None
-            self._inspection_may_end = len(self._waypoints) < 2 or bool(commanded is not None and leaf._fixing) or (
-                commanded is not None and commanded < self.backend.time and bool(self._store[self._ns + keys.MANEUVER_DONE_IN]))
+        if isinstance(leaf, InspectSegments):  # what lets it end (ManeuverLeaf.done, or its fix ending)
+            self._inspection_may_end = (len(self._waypoints) < 2 or (commanded_at is not None and leaf._fixing)
+                                        or (reported and done))
         self._before = self._next_pipe_before(leaf)
 
     def _fly_inspection(self) -> None:
@@ -330,10 +331,11 @@ class MissionHarness:
                 and (keys.TRACKER not in getattr(leaf, "READS", ()) or (tracker is not None and tracker.frontier is not None)))
 
     def _must_command_again(self, leaf: py_trees.behaviour.Behaviour) -> bool:
-        """The leaf's own maneuver failed before this tick, and it has what it needs to command another."""
+        """The leaf's own maneuver failed before this tick, and it has what it needs to command another
+        (``_can_start``, set first)."""
         commanded_at = getattr(leaf, "_commanded_at", None)
         store = self._store
-        return (self._can_command(leaf) and commanded_at is not None and commanded_at < self.backend.time
+        return (self._can_start and commanded_at is not None and commanded_at < self.backend.time
                 and bool(store.get(self._ns + keys.MANEUVER_FAILED_IN)) and not store.get(self._ns + keys.MANEUVER_DONE_IN))
 
     def command_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
