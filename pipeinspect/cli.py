@@ -47,7 +47,7 @@ def run_options(args: argparse.Namespace) -> RunOptions:
                           f"{', '.join(sorted(FORMATS))}")
     return RunOptions(seed=args.seed, out=Path(args.out), perception=args.perception, images=not args.no_images,
                       backend=args.backend, imc_host=args.imc_host, imc_port=args.imc_port,
-                      imc_lockstep=args.imc_lockstep, record=record, plan=args.mission_plan, max_time=args.max_time,
+                      imc_lockstep=args.imc_lockstep, imc_timeout=args.imc_timeout, record=record, plan=args.mission_plan, max_time=args.max_time,
                       progress=not args.quiet, live=args.live, live_port=args.live_port, realtime=args.realtime,
                       fast=not args.reference_loop, detector_model=detector_model(args))
 
@@ -128,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--imc-port", type=flags.PORT, default=6002, help="its IMC UDP port (default 6002, DUNE's)")
     run.add_argument("--imc-lockstep", action="store_true",
                      help="step the vehicle from the client (needs `serve-imc --lockstep`): load-independent runs")
+    run.add_argument("--imc-timeout", type=flags.real(0.1, 3600.0), default=60.0,
+                     help="seconds to wait for the vehicle's first EstimatedState (default 60)")
     run.add_argument("--perception", choices=["detector", "oracle"], default="detector",
                      help="detector: the ONNX detector on the simulated sonar; oracle: detections from the truth")
     run.add_argument("--model", default=None, dest="detector_model",

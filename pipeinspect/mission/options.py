@@ -20,6 +20,7 @@ class RunOptions:
     imc_host: str = "127.0.0.1"
     imc_port: int = 6002
     imc_lockstep: bool = False
+    imc_timeout: float = 60.0  # s to wait for the vehicle's first EstimatedState
     record: frozenset[str] = frozenset()
     plan: str = "adaptive"  # or "predefined"
     max_time: float | None = None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -139,9 +140,13 @@ class MissionRun:
             from pipeinspect.config.loader import ConfigError
             from pipeinspect.imc.backend import ImcBackend, VehicleLinkError
 
+            if self.opt.progress:  # the wait can be long: say what it waits for
+                print(f"waiting up to {self.opt.imc_timeout:g} s for the vehicle's EstimatedState from "
+                      f"{self.opt.imc_host}:{self.opt.imc_port} (DUNE or `pipeinspect serve-imc`) ...",
+                      file=sys.stderr, flush=True)
             try:
                 return ImcBackend.for_scenario(self.scenario, self.opt.imc_host, self.opt.imc_port, world=self.world,
-                                               lockstep=self.opt.imc_lockstep)
+                                               lockstep=self.opt.imc_lockstep, timeout=self.opt.imc_timeout)
             except VehicleLinkError as err:  # no vehicle there, or not the one asked for: one error line
                 raise ConfigError(str(err)) from None
         sim = Simulator(self.scenario, world=self.world)

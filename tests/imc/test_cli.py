@@ -71,3 +71,16 @@ def test_serve_imc_process_flies_a_goto(scenario_file: Path) -> None:
     finally:
         out = stop_server(proc)
     assert "stopped at sim" in out and "malformed 0" in out
+
+
+def test_run_with_no_vehicle_says_what_it_waits_for_and_fails_in_time(tmp_path: Path) -> None:
+    """Nobody on the port: the run says at once what it waits for, then fails with one error line
+    after ``--imc-timeout`` (not the 60 s default) — exit 2, no traceback."""
+    (port,) = free_udp_ports(1)
+    done = subprocess.run([sys.executable, "-m", "pipeinspect", "run", "default", "--backend", "imc",
+                           "--imc-port", str(port), "--imc-timeout", "1", "--out", str(tmp_path / "run")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert f"waiting up to 1 s for the vehicle's EstimatedState from 127.0.0.1:{port}" in done.stderr
+    assert f"error: no EstimatedState from 127.0.0.1:{port} within 1 s" in done.stderr
+    assert "Traceback" not in done.stderr
