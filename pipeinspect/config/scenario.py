@@ -272,6 +272,9 @@ class Mission(Strict):
     survey_depth: float = Field(default=0.0, ge=0.0, le=L.MAX_DEPTH_M, strict=True)
     survey_altitude: float = Field(default=8.0, gt=0.0, le=1000.0, strict=True)
     survey_hstep: Distance = 70.0
+    # A survey that found nothing, with rows farther apart than the side-scan's ground range (so no
+    # row sees the strip under its neighbour, the nadir gap), is flown again offset by half a row.
+    survey_infill: bool = Field(default=True, strict=True)
     tracking_altitude: float = Field(default=8.0, gt=0.0, le=1000.0, strict=True)
     tracking_speed: Speed = 1.3
     tracking_distance: Distance = 30.0  # within this ground range of the pipe, approach becomes tracking

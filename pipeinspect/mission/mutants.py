@@ -316,6 +316,12 @@ def _camera_kept_on_when_stopped(leaf: Any) -> None:
     leaf.terminate = lambda _new_status: None
 
 
+def _fixes_again(leaf: Any) -> None:
+    """The GPS fix is wanted whenever the scenario names the point, fixed already or not."""
+    fix = leaf.fix
+    fix.wanted = lambda tracker: tracker is not None and fix.point in fix.ctx.params.popup_at
+
+
 def _waits_after_its_fix(leaf: Any) -> None:
     """Once its GPS fix ends, the leaf takes its old maneuver for running: it commands nothing more."""
     real_finish, real_command = leaf.fix.finish, leaf.command
@@ -412,6 +418,10 @@ COMMAND_MUTANTS = (
      _leaf_changed(InspectSegments, _camera_kept_on_when_stopped)),
     ("return_waits_after_fix", "after its GPS fix the return to the last known position commands nothing",
      ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _waits_after_its_fix)),
+    ("return_fixes_again", "the return to the last known position asks for a GPS fix at the first end again, "
+     "fixed already or not", ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _fixes_again)),
+    ("inspection_fixes_again", "the inspection asks for a GPS fix before it again, fixed already or not",
+     InspectSegments, _leaf_changed(InspectSegments, _fixes_again)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
      _update_changed(LocalSearch, _search_expires_at_once)),
 )

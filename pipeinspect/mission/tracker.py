@@ -158,6 +158,7 @@ class PipeTracker:
     pipe_first_pass: int = 0  # the first pass index of the current pipe
     crossings: list[tuple[float, float, float]] = field(default_factory=list)  # (north, east, other pipe's bearing)
     survey_row: int = 0  # the farthest survey row reached
+    survey_offset: float = 0.0  # m across the area the rows are shifted: half a row on the infill pass
     search_since: float | None = None  # when the search for this pipe began
     work_since: tuple[float, float | None] | None = None  # (time, battery %) when tracking this pipe began
     routes: dict[int, list[tuple[float, float]]] = field(default_factory=dict)  # each pipe's latest inspection route, by its first pass

@@ -212,6 +212,7 @@ class MissionHarness:
         self._inspection_may_end = True
         self._stopped_with_camera = False
         self._fix_over = False
+        self._fixed_before: frozenset[str] = frozenset()
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
         self._rng: Any = None
@@ -244,6 +245,8 @@ class MissionHarness:
             tracker.known.append(KnownPipe(((-5000.0, -5000.0), (-5000.0, -4900.0)), None, None, None))
             tracker.crossings = [(rng.uniform(0, 200), rng.uniform(0, 200), rng.uniform(-3.14, 3.14))
                                  for _ in range(rng.randrange(1, 3))]
+        if tracker is not None and rng.random() < 0.3:  # a GPS fix flown already on this track, at one point or both
+            tracker.fixes_done = set(rng.sample(list(self.ctx.params.popup_at), rng.randrange(1, 3)))
         self._waypoints = [(n0 + 10.0 * k, e0) for k in range(rng.randrange(5))]
 
     def concretise(self, leaf: py_trees.behaviour.Behaviour, values: Any) -> None:
@@ -278,6 +281,8 @@ class MissionHarness:
             self._inspection_may_end = (len(self._waypoints) < 2 or (commanded_at is not None and leaf._fixing)
                                         or (reported and done))
         self._before = self._next_pipe_before(leaf)
+        tracker = store.get(self._ns + keys.TRACKER)
+        self._fixed_before = frozenset(tracker.fixes_done) if tracker is not None else frozenset()
 
     def _fly_inspection(self) -> None:
         """While the inspection runs, the vehicle flies on along its last FollowPath (5–40 m, a metre or two
@@ -367,6 +372,10 @@ class MissionHarness:
                 and len(self.backend.references) == self._referenced):
             problems.append("it streamed no Reference this tick, but it must stream one every tick it tracks: the "
                             "vehicle heads for a stale point")
+        point = getattr(getattr(leaf, "fix", None), "point", None)
+        if point in self._fixed_before and any(m.kind == "popup" for m in new):
+            problems.append(f"it commanded a GPS pop-up at {point}, where this track's fix was flown already, but it "
+                            "must fix once per point: the vehicle surfaces again for nothing")
         tracker = situation.tracker
         if (isinstance(leaf, TrackPipe) and running and tracker is not None and tracker.direction is not None
                 and tracker.frontier is not None and tracker.side not in (-1.0, 1.0)):

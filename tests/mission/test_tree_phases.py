@@ -240,3 +240,37 @@ def test_no_crash_on_missing_data():
     # Silent for longer than stale_after: the link-lost fail-safe fires.
     h.tick(int(12 / 0.5))
     assert h.bb.get(keys.FAILSAFE) == "link_lost"
+
+
+def _rows_start_across(h: Harness) -> float:
+    """How far across the survey area (m, from its start edge's corner) the last Rows starts."""
+    rows = h.backend.executed[-1]
+    assert rows.kind == "rows"
+    n, e = FRAME.ned(math.degrees(rows.lat), math.degrees(rows.lon))
+    bearing = math.radians(h.scenario.survey_area.bearing)
+    return -(n - h.scenario.survey_area.north) * math.sin(bearing) + (e - h.scenario.survey_area.east) * math.cos(bearing)
+
+
+def test_a_survey_that_found_nothing_flies_its_nadir_gaps_then_ends():
+    """Rows 80 m apart, a side-scan reaching ~49 m: no row sees the strip under its neighbour. With
+    nothing found, the survey is flown again half a row across (the infill), then the mission ends."""
+    h = Harness(mission={"lost_timeout": 10.0, "search_timeout": 30.0, "survey_hstep": 80.0})
+    h.tick(2)
+    assert h.running("RowsTask") and _rows_start_across(h) == pytest.approx(0.0, abs=1e-6)
+    h.finish_maneuver()
+    h.tick(2)
+    assert h.running("RowsTask") and h.phase() == keys.Phase.SEARCH
+    assert _rows_start_across(h) == pytest.approx(40.0, abs=1e-6)
+    assert h.backend.executed[-1].width == pytest.approx(160.0) and h.backend.executed[-1].hstep == 80.0
+    h.finish_maneuver()
+    h.tick(2)
+    assert h.phase() == keys.Phase.END and not h.running("RowsTask")
+
+
+@pytest.mark.parametrize("mission", [{"survey_hstep": 40.0}, {"survey_hstep": 80.0, "survey_infill": False}])
+def test_no_infill_when_the_rows_see_each_others_nadir_or_it_is_turned_off(mission):
+    h = Harness(mission={"lost_timeout": 10.0, "search_timeout": 30.0, **mission})
+    h.tick(2)
+    h.finish_maneuver()
+    h.tick(2)
+    assert h.phase() == keys.Phase.END and sum(m.kind == "rows" for m in h.backend.executed) == 1

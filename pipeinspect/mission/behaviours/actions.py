@@ -173,6 +173,10 @@ class SurveyRows(ManeuverLeaf):
             tracker.crossings.pop(0)  # been there: the survey goes on
             self._to_crossing = False
             self._commanded_at = None
+        elif self.done() and self._infill_wanted(tracker):
+            assert tracker is not None
+            tracker.survey_offset, tracker.survey_row = 0.5 * self.ctx.params.survey_hstep, 0
+            self._commanded_at = None
         elif self.done():
             self.set(keys.PHASE, keys.Phase.END)
             return Status.FAILURE
@@ -192,26 +196,38 @@ class SurveyRows(ManeuverLeaf):
                 z, units = _survey_z(self.ctx.params.survey_depth, self.ctx.params.survey_altitude)
                 self.command(Goto(lat, lon, z, units, self.ctx.scenario.vehicle.cruise_speed))
             else:
-                self.command(self._rows_from(tracker.survey_row if tracker is not None else 0))
+                self.command(self._rows_from(tracker.survey_row, tracker.survey_offset) if tracker is not None
+                             else self._rows_from(0, 0.0))
         elif state is not None and tracker is not None and not self._to_crossing:
-            tracker.survey_row = max(tracker.survey_row, self._row_at(state))
+            tracker.survey_row = max(tracker.survey_row, self._row_at(state, tracker.survey_offset))
         return self.running()
 
-    def _row_at(self, state: VehicleState) -> int:
-        """The row the vehicle flies (or turns from) now."""
+    def _infill_wanted(self, tracker: PipeTracker | None) -> bool:
+        """The survey just flown found no pipe and its rows leave the strip under each row unseen: the
+        neighbouring rows' swaths do not reach it (with a tenth to spare, where the detector is weakest)."""
+        p, sonar = self.ctx.params, self.ctx.scenario.sensors.sidescan
+        altitude = p.survey_altitude if p.survey_depth <= 0.0 else 0.0
+        reach = math.sqrt(max(sonar.range**2 - altitude**2, 0.0))
+        return (p.survey_infill and tracker is not None and not tracker.known and tracker.survey_offset == 0.0
+                and p.survey_hstep > 0.9 * reach and self.ctx.scenario.survey_area.width >= p.survey_hstep)
+
+    def _row_at(self, state: VehicleState, offset: float) -> int:
+        """The row the vehicle flies (or turns from) now, on rows shifted ``offset`` m across."""
         area, p = self.ctx.scenario.survey_area, self.ctx.params
         bearing = math.radians(area.bearing)
-        offset = -(state.north - area.north) * math.sin(bearing) + (state.east - area.east) * math.cos(bearing)
-        return min(max(int((offset + 0.25 * p.survey_hstep) // p.survey_hstep), 0), int(area.width // p.survey_hstep))
+        across = -(state.north - area.north) * math.sin(bearing) + (state.east - area.east) * math.cos(bearing) - offset
+        rows = int((area.width - offset) // p.survey_hstep)
+        return min(max(int((across + 0.25 * p.survey_hstep) // p.survey_hstep), 0), rows)
 
-    def _rows_from(self, row: int) -> Rows:
+    def _rows_from(self, row: int, offset: float) -> Rows:
         area, p = self.ctx.scenario.survey_area, self.ctx.params
         bearing = math.radians(area.bearing)
         right = (-math.sin(bearing), math.cos(bearing))
-        start_n, start_e = area.north + row * p.survey_hstep * right[0], area.east + row * p.survey_hstep * right[1]
+        across = offset + row * p.survey_hstep
+        start_n, start_e = area.north + across * right[0], area.east + across * right[1]
         lat, lon = self.ctx.latlon_rad(start_n, start_e)
         z, units = _survey_z(p.survey_depth, p.survey_altitude)
-        return Rows(lat, lon, bearing, max(area.width - row * p.survey_hstep, p.survey_hstep), area.length,
+        return Rows(lat, lon, bearing, max(area.width - across, p.survey_hstep), area.length,
                     p.survey_hstep, z, units, self.ctx.scenario.vehicle.cruise_speed, coff=15.0,
                     flags=Rows.FLG_CURVE_RIGHT)
 
