@@ -27,7 +27,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import py_trees
+import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from pipeinspect.guidance.maneuvers import ManeuverStatus, ZUnits
@@ -180,6 +182,24 @@ def _route_distance(route: Sequence[tuple[float, float]], p: tuple[float, float]
     return float(LineString(route).distance(Point(p))) if route else math.inf
 
 
+def _sector_unseen(path: Sequence[tuple[float, float]], centre: tuple[float, float], direction: tuple[float, float],
+                   sweep_deg: float, reach: float, swath: float) -> tuple[float, float] | None:
+    """A point of the sector about ``centre`` (``sweep_deg`` either side of ``direction``, out to ``reach`` m)
+    farther than ``swath`` from ``path``: where a continuation could lie unseen (None when there is none)."""
+    if len(path) < 2:
+        return centre
+    heading = math.atan2(direction[1], direction[0])
+    angles = heading + np.radians(np.linspace(-sweep_deg, sweep_deg, max(3, math.ceil(2 * sweep_deg / 5.0) + 1)))
+    radii = np.linspace(0.0, reach, max(2, math.ceil(reach / 10.0) + 1))
+    a, r = np.meshgrid(angles, radii)
+    north, east = centre[0] + r * np.cos(a), centre[1] + r * np.sin(a)
+    far = shapely.distance(LineString(path), shapely.points(north.ravel(), east.ravel())) > swath
+    if not far.any():
+        return None
+    k = int(np.argmax(far))
+    return float(north.ravel()[k]), float(east.ravel()[k])
+
+
 def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
     """Per maneuver leaf class, what its commands must be for ``ctx``'s scenario: kind, z, speed and place."""
     sc, p = ctx.scenario, ctx.scenario.mission
@@ -226,6 +246,20 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
         frontier = getattr(s.tracker, "frontier", None)
         return frontier is not None and math.dist(pt, frontier) <= limit
 
+    sonar_range = sc.sensors.sidescan.range
+    search_swath = (sonar_range if p.survey_depth > 0.0  # at a depth the altitude is not known: the range bounds it
+                    else math.sqrt(max(sonar_range**2 - p.tracking_altitude**2, 0.0)))
+
+    def covers_the_sector(m: Any, s: Situation) -> bool:
+        """The pattern passes within a swath of every place the lost pipe can go on from its last sighting: any
+        direction within the sweep of its own (the vehicle's heading before one is known), out to the reach."""
+        frontier = getattr(s.tracker, "frontier", None)
+        if frontier is None or s.state is None:
+            return False
+        d = getattr(s.tracker, "direction", None) or (math.cos(s.state.psi), math.sin(s.state.psi))
+        return _sector_unseen(s.path(m), frontier, d, p.local_search_sweep, p.local_search_reach,
+                              search_swath) is None
+
     def near_route(pt: tuple[float, float], s: Situation) -> bool:
         return _route_distance(s.route, pt) <= ROUTE_REACH
 
@@ -261,9 +295,10 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
             and along_the_pipe(s.place(m), s)),
         LocalSearch: CommandMeaning(
             f"a FollowPath at the {zs[1]} about the last fresh sighting (every point within {search_reach:g} m of "
-            "the tracker's frontier)",
+            f"the tracker's frontier) that passes within a swath ({search_swath:.1f} m) of every place within "
+            f"{p.local_search_sweep:g} deg of the pipe's direction and {p.local_search_reach:g} m of the frontier",
             lambda m, s: m.kind == "follow_path" and tracking(m)
-            and all(near_frontier(pt, s, search_reach) for pt in s.path(m))),
+            and all(near_frontier(pt, s, search_reach) for pt in s.path(m)) and covers_the_sector(m, s)),
         TrackPipe: CommandMeaning("FollowReference (its References: mission_reference_meaning)",
                                   lambda m, s: m.kind == "follow_reference"),
         ReturnToLastKnown: CommandMeaning(

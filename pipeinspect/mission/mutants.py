@@ -360,6 +360,56 @@ def _search_expires_at_once(leaf: Any, real: Callable[[], Any]) -> Any:
     return status
 
 
+def _searches_behind(leaf: Any) -> None:
+    """The local search's pattern about the way the vehicle came, not the way the pipe went on."""
+    real = leaf._pattern
+
+    def pattern(tracker: Any, state: Any) -> Any:
+        d, turned = tracker.direction, state.copy()
+        turned.psi += math.pi
+        tracker.direction = None if d is None else (-d[0], -d[1])
+        try:
+            return real(tracker, turned)
+        finally:
+            tracker.direction = d
+
+    leaf._pattern = pattern
+
+
+def _searches_first_ring_only(leaf: Any) -> None:
+    """The local search flies its first ring only (its first third of points): nothing farther out is seen."""
+    real = leaf._pattern
+
+    def pattern(tracker: Any, state: Any) -> Any:
+        path, length = real(tracker, state)
+        return dataclasses.replace(path, points=path.points[: max(2, len(path.points) // 3)]), length
+
+    leaf._pattern = pattern
+
+
+def _corrects_away(leaf: Any) -> None:
+    """The inspection's correction moves the route the wrong way across (a sign slip)."""
+    real = leaf._correct
+
+    def correct(state: Any) -> None:
+        leaf._offset = -leaf._offset
+        real(state)
+
+    leaf._correct = correct
+
+
+def _camera_mirrored(leaf: Any) -> None:
+    """The camera's sightings read port for starboard."""
+    real = leaf._measure
+
+    def measure(state: Any) -> None:
+        sightings = leaf.ctx.camera_sightings
+        sightings[:] = [dataclasses.replace(c, starboard=-c.starboard) for c in sightings]
+        real(state)
+
+    leaf._measure = measure
+
+
 DECISION_MUTANTS = (
     ("next_pipe_ignores_budget", "another pipe searched for when the budget no longer covers one",
      _update_changed(NextPipe, _ignoring_budget)),
@@ -422,6 +472,14 @@ COMMAND_MUTANTS = (
      "fixed already or not", ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _fixes_again)),
     ("inspection_fixes_again", "the inspection asks for a GPS fix before it again, fixed already or not",
      InspectSegments, _leaf_changed(InspectSegments, _fixes_again)),
+    ("local_search_behind", "the local search's pattern about the way the vehicle came", LocalSearch,
+     _leaf_changed(LocalSearch, _searches_behind)),
+    ("local_search_first_ring_only", "the local search flies its first ring only", LocalSearch,
+     _leaf_changed(LocalSearch, _searches_first_ring_only)),
+    ("inspection_corrects_away", "the inspection's corrections move the route away from the pipe seen", InspectSegments,
+     _leaf_changed(InspectSegments, _corrects_away)),
+    ("inspection_camera_mirrored", "the inspection reads the camera's sightings port for starboard", InspectSegments,
+     _leaf_changed(InspectSegments, _camera_mirrored)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
      _update_changed(LocalSearch, _search_expires_at_once)),
 )

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import itertools
 import math
+import random
+import statistics
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import py_trees
 
 from pipeinspect.config.loader import scenario_from_dict
@@ -34,10 +37,12 @@ from pipeinspect.mission.tracker import KnownPipe, StoredPosition
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.perception.camera_offset import CameraSighting
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetection, ScriptedDetections
+from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.abstraction import EnvInput, Value, boolean_input
 from pipeinspect.verification.inputs import InputMeaning
 
 _NAMESPACES = itertools.count()
+CAMERA_HALF_WIDTH = 2.4  # m either side of the track the harness's camera sees the pipe (at the camera altitude)
 MODEL_VARIABLES = (keys.PHASE, keys.STATUS, keys.FAILSAFE_FIRED, keys.REVERSED, keys.PIPE_LOST)
 
 
@@ -213,6 +218,7 @@ class MissionHarness:
         self._stopped_with_camera = False
         self._fix_over = False
         self._fixed_before: frozenset[str] = frozenset()
+        self._pipe_east, self._clutter = 0.0, True
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
         self._rng: Any = None
@@ -248,6 +254,9 @@ class MissionHarness:
         if tracker is not None and rng.random() < 0.3:  # a GPS fix flown already on this track, at one point or both
             tracker.fixes_done = set(rng.sample(list(self.ctx.params.popup_at), rng.randrange(1, 3)))
         self._waypoints = [(n0 + 10.0 * k, e0) for k in range(rng.randrange(5))]
+        # Where the inspected pipe truly runs: the stored route's line (north from (n0, e0)) moved across by up
+        # to 2.5 m (the navigation drifted since it was stored); half the histories add side-scan clutter.
+        self._pipe_east, self._clutter = e0 + rng.uniform(-2.5, 2.5), rng.random() < 0.5
 
     def concretise(self, leaf: py_trees.behaviour.Behaviour, values: Any) -> None:
         self.ctx.overrides = {**{k: bool(v) for k, v in values.items() if k in keys.INPUT_KEYS}, **self._extra}
@@ -303,11 +312,26 @@ class MissionHarness:
                 b.move_to(an + f * (bn - an) - off * math.sin(psi), ae + f * (be - ae) + off * math.cos(psi), psi)
                 break
             arc -= seg
-        if rng.random() < 0.5:
-            self.ctx.camera_sightings.append(CameraSighting(b.t, rng.uniform(-1.0, 1.0), rng.uniform(-3.0, 3.0)))
-        self._store[self._ns + keys.DETECTIONS] = [
-            ScriptedDetection(b.t, b.state.north + rng.uniform(-5.0, 5.0), b.state.east + rng.uniform(-5.0, 5.0),
-                              ground_range=rng.uniform(0.0, 40.0)) for _ in range(rng.randrange(3))]
+        state = b.state
+        cs, sn = math.cos(state.psi), math.sin(state.psi)
+        forward = rng.uniform(-1.0, 1.0)  # the pipe's point the camera sees, on its line (north-going)
+        dn, de = forward, self._pipe_east - state.east
+        body = (dn * cs + de * sn, -dn * sn + de * cs)
+        if rng.random() < 0.5 and abs(body[1]) <= CAMERA_HALF_WIDTH:
+            self.ctx.camera_sightings.append(CameraSighting(b.t, body[0], body[1] + rng.gauss(0.0, 0.1)))
+        detections = [ScriptedDetection(b.t, state.north + rng.uniform(-10.0, 5.0), self._pipe_east + rng.gauss(0.0, 0.3),
+                                        ground_range=abs(self._pipe_east - state.east)) for _ in range(rng.randrange(3))]
+        if self._clutter:
+            detections += [ScriptedDetection(b.t, state.north + rng.uniform(-5.0, 5.0), state.east + rng.uniform(-5.0, 5.0),
+                                             ground_range=rng.uniform(0.0, 40.0)) for _ in range(rng.randrange(3))]
+        self._store[self._ns + keys.DETECTIONS] = detections
+
+    def flight_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
+        """The inspection flown through whole passes over a straight pipe (:func:`inspection_flights`); other
+        leaves fly none."""
+        if not isinstance(leaf, InspectSegments):
+            return []
+        return inspection_flights(leaf, self.ctx, self._store, self._ns)
 
     def _next_pipe_before(self, leaf: py_trees.behaviour.Behaviour) -> NextPipeBefore | None:
         """For NextPipe: a track flown end to end (its fresh positions) half the time, a cost to budget for
@@ -441,6 +465,111 @@ class MissionHarness:
             value = store[self._ns + key]
             out[key] = getattr(value, "value", value)
         return out
+
+
+INSPECTION_FLIGHTS = 3  # passes per check: the pipe port, starboard, port of the stored route
+FLIGHT_ROUTE = 200.0  # m of straight stored route (waypoints 10 m apart)
+FLIGHT_ON_PIPE = 1.0  # m: over the last part of the pass the vehicle flies this close to the pipe (median)
+
+
+def inspection_flights(leaf: InspectSegments, ctx: MissionContext, store: Any, ns: str) -> list[str]:
+    """Fly ``leaf`` through whole passes over a straight stored route, the pipe 1–2.2 m beside it (the navigation
+    drifted since it was stored): the vehicle flies each FollowPath it commands at the inspection speed, the camera
+    sees the pipe within ±CAMERA_HALF_WIDTH of the track, the side-scan reports it on its line. Its corrections must
+    bring the vehicle onto the pipe: over the pass's last 40 % the vehicle flies within FLIGHT_ON_PIPE of it, and the
+    pass ends (SUCCESS) within twice its length in ticks. The blackboard keys it writes and the vehicle are put
+    back afterwards, so the rest of the check goes on from where it was."""
+    backend: ScriptedBackend = ctx.backend  # type: ignore[assignment]
+    assert backend.state is not None
+    keep_state, keep_camera = backend.state.copy(), ctx.camera_on
+    names = (keys.NOW, keys.VEHICLE, keys.INSPECTION, keys.DETECTIONS, keys.TRACKER, keys.MANEUVER_DONE_IN,
+             keys.MANEUVER_FAILED_IN, keys.PHASE, keys.STATUS)
+    kept = {k: store.get(ns + k) for k in names}
+    problems: list[str] = []
+    try:
+        for k in range(INSPECTION_FLIGHTS):
+            problem = _inspection_flight(leaf, ctx, backend, store, ns, random.Random(k), 1.0 if k % 2 else -1.0)
+            if problem:
+                problems.append(problem)
+                break
+    finally:
+        if leaf.status != py_trees.common.Status.INVALID:
+            leaf.stop(py_trees.common.Status.INVALID)
+        backend.state, ctx.camera_on = keep_state, keep_camera
+        ctx.camera_sightings.clear()
+        for k, v in kept.items():
+            store[ns + k] = v
+    return problems
+
+
+def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: ScriptedBackend, store: Any, ns: str,
+                       rng: random.Random, side: float) -> str | None:
+    p = ctx.scenario.mission
+    heading = rng.uniform(-math.pi, math.pi)
+    d, right = (math.cos(heading), math.sin(heading)), (-math.sin(heading), math.cos(heading))
+    n0, e0 = rng.uniform(-100.0, 100.0), rng.uniform(-100.0, 100.0)
+    waypoints = [(n0 + s * d[0], e0 + s * d[1]) for s in np.arange(0.0, FLIGHT_ROUTE + 1e-9, 10.0)]
+    offset = side * rng.uniform(1.0, 2.2)  # where the pipe truly is, across from the stored route
+
+    def across(n: float, e: float) -> tuple[float, float]:  # (along the route from its start, across from the pipe)
+        dn, de = n - n0, e - e0
+        return dn * d[0] + de * d[1], dn * right[0] + de * right[1] - offset
+
+    state = VehicleState(t=backend.t, north=n0 - 60.0 * d[0], east=e0 - 60.0 * d[1], depth=10.0, altitude=p.inspection_altitude,
+                         psi=heading, u=p.inspection_speed)
+    backend.state = state
+    if leaf.status != py_trees.common.Status.INVALID:
+        leaf.stop(py_trees.common.Status.INVALID)
+    ctx.camera_sightings.clear()
+    path: list[tuple[float, float]] = []
+    arc, executed, flown = 0.0, len(backend.executed), []
+    for _ in range(int(2 * (FLIGHT_ROUTE + 150.0) / p.inspection_speed)):
+        backend.advance(1.0)
+        new = [m for m in backend.executed[executed:] if m.kind == "follow_path"]
+        executed = len(backend.executed)
+        if new:  # a FollowPath goes to its first point, then along
+            path, arc = [(state.north, state.east), *Situation(None, None, [], ctx.frame.ned).path(new[-1])], 0.0
+        done = False
+        if len(path) >= 2:
+            arc += p.inspection_speed
+            (state.north, state.east), state.psi, done = _along(path, arc)
+        along, cross = across(state.north, state.east)
+        flown.append((along, cross))
+        body = (-cross * math.sin(state.psi - heading), -cross * math.cos(state.psi - heading))  # the pipe abeam
+        if ctx.camera_on and abs(body[1]) <= CAMERA_HALF_WIDTH:
+            ctx.camera_sightings.append(CameraSighting(backend.t, body[0], body[1] + rng.gauss(0.0, 0.05)))
+        pipe = (state.north - cross * right[0], state.east - cross * right[1])
+        store[ns + keys.DETECTIONS] = [ScriptedDetection(backend.t, pipe[0] + rng.gauss(0.0, 0.3), pipe[1] + rng.gauss(0.0, 0.3),
+                                                         ground_range=abs(cross))] if rng.random() < 0.5 else []
+        store[ns + keys.NOW], store[ns + keys.VEHICLE] = backend.t, state.copy()
+        store[ns + keys.INSPECTION], store[ns + keys.TRACKER] = waypoints, None
+        store[ns + keys.MANEUVER_DONE_IN], store[ns + keys.MANEUVER_FAILED_IN] = done, False
+        for _ in leaf.tick():
+            pass
+        if leaf.status != py_trees.common.Status.RUNNING:
+            break
+    where = f"(a straight {FLIGHT_ROUTE:g} m route, the pipe {abs(offset):.1f} m to its {'right' if side > 0 else 'left'})"
+    if leaf.status != py_trees.common.Status.SUCCESS:
+        return (f"flown over a pipe {where}, it did not end its pass ({leaf.status.name} after {len(flown)} s), but it must "
+                "end it once its route is flown")
+    last = [abs(c) for a, c in flown if 0.6 * FLIGHT_ROUTE <= a <= FLIGHT_ROUTE]
+    if not last or statistics.median(last) > FLIGHT_ON_PIPE:
+        off = statistics.median(last) if last else math.inf
+        return (f"flown over a pipe {where}, it flew the last 40 % of the pass {off:.1f} m beside the pipe its camera "
+                f"saw, but it must correct its route onto the pipe (within {FLIGHT_ON_PIPE:g} m)")
+    return None
+
+
+def _along(path: list[tuple[float, float]], arc: float) -> tuple[tuple[float, float], float, bool]:
+    """The point ``arc`` m along the polyline ``path``, its heading, and whether the path ends there."""
+    for (an, ae), (bn, be) in itertools.pairwise(path):
+        seg = math.hypot(bn - an, be - ae)
+        if arc <= seg and seg > 0.0:
+            f = arc / seg
+            return (an + f * (bn - an), ae + f * (be - ae)), math.atan2(be - ae, bn - an), False
+        arc -= seg
+    (an, ae), (bn, be) = path[-2], path[-1]
+    return (bn, be), math.atan2(be - ae, bn - an), True
 
 
 def _arc_of(pts: list[tuple[float, float]], p: tuple[float, float]) -> float:

@@ -54,7 +54,9 @@ class Harness(Protocol):
         """The abstract values of the model variables ``names`` now (after the tick)."""
 
     # Optional: ``command_problems(leaf) -> list[str]``, what was wrong with what ``leaf`` did during
-    # the tick beyond its abstraction (the maneuvers it commanded, a decision the model leaves free).
+    # the tick beyond its abstraction (the maneuvers it commanded, a decision the model leaves free);
+    # ``flight_problems(leaf) -> list[str]``, what was wrong when the harness flew ``leaf`` through a
+    # whole scripted task after its ticks (its state and the blackboard put back afterwards).
 
 
 @dataclass
@@ -71,6 +73,8 @@ class Mismatch:
 
     def __str__(self) -> str:
         ins = ", ".join(f"{k}={_fmt(v)}" for k, v in self.values.items())
+        if self.real_status == "flight":
+            return f"leaf '{self.leaf}' in a scripted flight: {self.command}"
         if self.command:
             return f"leaf '{self.leaf}' at {{{ins}}} (tick {self.history + 1} since initialise): {self.command}"
         ups = ", ".join(f"{k}={_fmt(v)}" for k, v in self.real_updates.items()) or "no change"
@@ -179,12 +183,20 @@ def _check_leaf(
                 report.mismatches.append(Mismatch(leaf.name, {}, "raised", {}, [], 0, f"stopping it raised {raised_where(err)}"))
                 raise _LeafRaised from err
 
+    flight_problems = getattr(harness, "flight_problems", None)
     try:
         with deadline():
             _tick_histories(leaf, abst, domains, report, rng, n_random, tick, fresh, random_values)
+            fresh()
+            if flight_problems is not None:
+                try:
+                    flown = flight_problems(leaf)
+                except Exception as err:
+                    flown = [f"it raised {raised_where(err)}"]
+                if flown and len(report.mismatches) < max_mismatches:
+                    report.mismatches.append(Mismatch(leaf.name, {}, "flight", {}, [], 0, "; ".join(flown)))
     except _LeafRaised:
         return report  # the leaf's state is whatever the exception left: its check ends here
-    fresh()
     return report
 
 

@@ -47,13 +47,15 @@ def test_an_input_computed_wrongly_is_caught_and_named(name: str) -> None:
 @pytest.mark.parametrize(("name", "cls"), [(n, c) for n, _, c, _ in COMMAND_MUTANTS])
 def test_a_maneuver_commanded_wrongly_is_caught_by_conformance(name: str, cls: type) -> None:
     """At the wrong depth, to the wrong place (lat/lon swapped or in degrees, the origin, behind the vehicle), or
-    not at all after the last one failed."""
+    not at all after the last one failed; an inspection whose corrections do not bring it onto the pipe (a whole
+    scripted pass)."""
     root, env, harness = conformance_subject(MUTANTS[name].apply)
     leaf = next(n for n in root.iterate() if isinstance(n, cls))
     report = check_tree(root, env, harness, n_random=300, only=[leaf.name])
     assert not report.ok
     text = str(report.first_mismatches(1)[0])
-    assert text.startswith(f"leaf '{leaf.name}' at {{") and ("but it must" in text or "commanded nothing" in text), text
+    assert text.startswith((f"leaf '{leaf.name}' at {{", f"leaf '{leaf.name}' in a scripted flight: ")), text
+    assert "but it must" in text or "commanded nothing" in text, text
 
 
 @pytest.mark.parametrize("name", [n for n, *_ in DECISION_MUTANTS])
@@ -137,3 +139,28 @@ def test_code_ticks_zero_is_model_checking_only_and_a_negative_count_is_refused(
     assert "code" not in json.loads(capsys.readouterr().out)
     assert main(["--code-ticks", "-1"]) == 2
     assert "--code-ticks: expected a count >= 0, got -1" in capsys.readouterr().err
+
+
+def test_the_shipped_inspection_flies_onto_the_pipe_in_every_scripted_pass_and_the_check_puts_things_back(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The scripted passes of the inspection: the shipped leaf ends every pass and flies its last 40 % on the pipe
+    (well inside the 1 m the check allows); the blackboard, the vehicle and the camera are as they were after."""
+    import statistics
+
+    from pipeinspect.mission import verification_model as vm
+    from pipeinspect.mission.behaviours.actions import InspectSegments
+
+    root, _, harness = conformance_subject()
+    leaf = next(n for n in root.iterate() if isinstance(n, InspectSegments))
+    ns = harness._ns
+    before = {k: harness._store.get(ns + k) for k in keys.ALL_KEYS}
+    state = harness.backend.state.copy()
+    medians: list[float] = []
+    real = statistics.median
+    monkeypatch.setattr(vm.statistics, "median", lambda xs: medians.append(real(xs)) or medians[-1])
+    monkeypatch.setattr(vm, "INSPECTION_FLIGHTS", 6)
+    assert harness.flight_problems(leaf) == []
+    assert len(medians) == 6 and max(medians) < 0.2, medians
+    assert {k: harness._store.get(ns + k) for k in keys.ALL_KEYS} == before
+    assert (harness.backend.state.north, harness.backend.state.east) == (state.north, state.east)
+    assert not harness.ctx.camera_on and leaf.status.name == "INVALID"
