@@ -32,7 +32,7 @@ import py_trees
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from pipeinspect.guidance.maneuvers import ManeuverStatus, ZUnits
+from pipeinspect.guidance.maneuvers import ManeuverStatus, PopUp, ZUnits
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import (
     ApproachPipe,
@@ -51,6 +51,7 @@ from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetections
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.inputs import InputMeaning
 
+APPROACH_REACH = 50.0  # m: the inspection's GPS pop-up is on the route's approach, this close to its first point
 ROUTE_REACH = 150.0  # m: an inspection path's lead-in, turnabouts and extensions stay this close to the stored route
 LEAD_MIN = 10.0  # m: an approach aims this far along a pipe of known direction, at least (the leaf: 20 m)
 SURFACED_M = 1.0  # m: shallower is surfaced (the campaign's ended-surfaced check uses the same depth)
@@ -69,7 +70,10 @@ class Situation:
     local: Callable[[float, float], tuple[float, float]]  # (lat, lon) in degrees -> (north, east) m
 
     def place(self, m: Any) -> tuple[float, float]:
-        """Where a maneuver (IMC lat/lon in radians) is, in local metres."""
+        """Where a maneuver (IMC lat/lon in radians) is, in local metres (a PopUp flagged FLG_CURR_POS: where the
+        vehicle is, whatever its lat/lon say)."""
+        if getattr(m, "kind", "") == "popup" and m.flags & PopUp.FLG_CURR_POS and self.state is not None:
+            return self.state.north, self.state.east
         return self.local(math.degrees(m.lat), math.degrees(m.lon))
 
     def path(self, m: Any) -> list[tuple[float, float]]:
@@ -257,11 +261,21 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
         if frontier is None or s.state is None:
             return False
         d = getattr(s.tracker, "direction", None) or (math.cos(s.state.psi), math.sin(s.state.psi))
-        return _sector_unseen(s.path(m), frontier, d, p.local_search_sweep, p.local_search_reach,
-                              search_swath) is None
+        path = s.path(m)
+        if _sector_unseen(path, frontier, d, p.local_search_sweep, p.local_search_reach, search_swath) is not None:
+            return False
+        # … and, past the reach, the lost line itself for local_search_probe m (a pipe buried at every ring)
+        return p.local_search_probe <= 0.0 or _sector_unseen(
+            path, (frontier[0] + p.local_search_reach * d[0], frontier[1] + p.local_search_reach * d[1]), d, 0.0,
+            p.local_search_probe, search_swath) is None
 
     def near_route(pt: tuple[float, float], s: Situation) -> bool:
         return _route_distance(s.route, pt) <= ROUTE_REACH
+
+    def on_the_approach(m: Any, s: Situation) -> bool:
+        if len(s.route) < 2:
+            return here(m, s)
+        return math.dist(s.place(m), s.route[0]) <= APPROACH_REACH
 
     def along_the_pipe(pt: tuple[float, float], s: Situation) -> bool:
         """With the pipe's direction known, at least LEAD_MIN m along it from the stand-off point: the
@@ -296,7 +310,8 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
         LocalSearch: CommandMeaning(
             f"a FollowPath at the {zs[1]} about the last fresh sighting (every point within {search_reach:g} m of "
             f"the tracker's frontier) that passes within a swath ({search_swath:.1f} m) of every place within "
-            f"{p.local_search_sweep:g} deg of the pipe's direction and {p.local_search_reach:g} m of the frontier",
+            f"{p.local_search_sweep:g} deg of the pipe's direction and {p.local_search_reach:g} m of the frontier, "
+            f"and of the lost line {p.local_search_probe:g} m beyond",
             lambda m, s: m.kind == "follow_path" and tracking(m)
             and all(near_frontier(pt, s, search_reach) for pt in s.path(m)) and covers_the_sector(m, s)),
         TrackPipe: CommandMeaning("FollowReference (its References: mission_reference_meaning)",
@@ -309,8 +324,9 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
         InspectSegments: CommandMeaning(
             f"a FollowPath at the camera altitude ({p.inspection_altitude:g} m) and inspection speed "
             f"({p.inspection_speed:g} m/s) along the stored route (every point within {ROUTE_REACH:g} m of it), "
-            "or a PopUp for a GPS fix on the route's approach or where the vehicle is",
-            lambda m, s: (m.kind == "popup" and (here(m, s) or near_route(s.place(m), s)))
+            f"or a PopUp for a GPS fix on the route's approach (within {APPROACH_REACH:g} m of its first point; "
+            "where the vehicle is, before a route of two points)",
+            lambda m, s: (m.kind == "popup" and on_the_approach(m, s))
             or (m.kind == "follow_path" and camera(m) and m.speed == p.inspection_speed
                 and all(near_route(pt, s) for pt in s.path(m)))),
     }

@@ -25,6 +25,7 @@ from typing import Any
 from py_trees import composites
 from py_trees.common import Status
 
+from pipeinspect.guidance.maneuvers import PopUp
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import (
     ApproachPipe,
@@ -322,6 +323,21 @@ def _fixes_again(leaf: Any) -> None:
     fix.wanted = lambda tracker: tracker is not None and fix.point in fix.ctx.params.popup_at
 
 
+def _never_fixes(leaf: Any) -> None:
+    """The GPS fix is never wanted (the scenario's popup_at ignored)."""
+    leaf.fix.wanted = lambda tracker: False
+
+
+def _popup_where_it_is(leaf: Any) -> None:
+    """The inspection's PopUp flagged FLG_CURR_POS: the vehicle surfaces where it is, not on the route's approach."""
+    real = leaf.fix.popup
+
+    def popup(*args: Any) -> Any:
+        return dataclasses.replace(real(*args), flags=PopUp.FLG_CURR_POS)
+
+    leaf.fix.popup = popup
+
+
 def _waits_after_its_fix(leaf: Any) -> None:
     """Once its GPS fix ends, the leaf takes its old maneuver for running: it commands nothing more."""
     real_finish, real_command = leaf.fix.finish, leaf.command
@@ -372,6 +388,17 @@ def _searches_behind(leaf: Any) -> None:
             return real(tracker, turned)
         finally:
             tracker.direction = d
+
+    leaf._pattern = pattern
+
+
+def _searches_without_probe(leaf: Any) -> None:
+    """The local search's pattern without its probe leg along the lost line (its last two points)."""
+    real = leaf._pattern
+
+    def pattern(tracker: Any, state: Any) -> Any:
+        path, length = real(tracker, state)
+        return dataclasses.replace(path, points=path.points[:-2]), length
 
     leaf._pattern = pattern
 
@@ -480,6 +507,14 @@ COMMAND_MUTANTS = (
      _leaf_changed(InspectSegments, _corrects_away)),
     ("inspection_camera_mirrored", "the inspection reads the camera's sightings port for starboard", InspectSegments,
      _leaf_changed(InspectSegments, _camera_mirrored)),
+    ("return_never_fixes", "the return to the last known position never asks for the GPS fix popup_at names",
+     ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _never_fixes)),
+    ("inspection_never_fixes", "the inspection never asks for the GPS fix popup_at names", InspectSegments,
+     _leaf_changed(InspectSegments, _never_fixes)),
+    ("inspection_popup_where_it_is", "the inspection's GPS pop-up where the vehicle is, not on the route's approach",
+     InspectSegments, _leaf_changed(InspectSegments, _popup_where_it_is)),
+    ("local_search_without_probe", "the local search's pattern without its probe leg along the lost line",
+     LocalSearch, _leaf_changed(LocalSearch, _searches_without_probe)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
      _update_changed(LocalSearch, _search_expires_at_once)),
 )

@@ -218,6 +218,7 @@ class MissionHarness:
         self._stopped_with_camera = False
         self._fix_over = False
         self._fixed_before: frozenset[str] = frozenset()
+        self._fix_wanted = False
         self._pipe_east, self._clutter = 0.0, True
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
@@ -292,6 +293,15 @@ class MissionHarness:
         self._before = self._next_pipe_before(leaf)
         tracker = store.get(self._ns + keys.TRACKER)
         self._fixed_before = frozenset(tracker.fixes_done) if tracker is not None else frozenset()
+        # A GPS fix the scenario asks for at the leaf's point, not flown yet on this track, far enough from the
+        # last: the leaf's first maneuver of its run must be it (the inspection's, given a route to fly).
+        point = getattr(getattr(leaf, "fix", None), "point", None)
+        p = self.ctx.params
+        self._fix_wanted = (point is not None and commanded_at is None and tracker is not None
+                            and store.get(self._ns + keys.VEHICLE) is not None and point in p.popup_at
+                            and point not in self._fixed_before
+                            and tracker.distance_since_fix() >= p.popup_min_distance
+                            and (not isinstance(leaf, InspectSegments) or len(self._waypoints) >= 2))
 
     def _fly_inspection(self) -> None:
         """While the inspection runs, the vehicle flies on along its last FollowPath (5–40 m, a metre or two
@@ -397,6 +407,9 @@ class MissionHarness:
             problems.append("it streamed no Reference this tick, but it must stream one every tick it tracks: the "
                             "vehicle heads for a stale point")
         point = getattr(getattr(leaf, "fix", None), "point", None)
+        if self._fix_wanted and new and new[0].kind != "popup":
+            problems.append(f"it started with {new[0].kind} without the GPS fix the scenario asks for at {point} "
+                            "(mission.popup_at, not yet flown on this track), but it must fly that fix first")
         if point in self._fixed_before and any(m.kind == "popup" for m in new):
             problems.append(f"it commanded a GPS pop-up at {point}, where this track's fix was flown already, but it "
                             "must fix once per point: the vehicle surfaces again for nothing")
