@@ -13,10 +13,12 @@ import math
 import random
 import statistics
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import py_trees
+from shapely.geometry import LineString, Point
 
 from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
@@ -480,18 +482,41 @@ class MissionHarness:
         return out
 
 
-INSPECTION_FLIGHTS = 3  # passes per check: the pipe port, starboard, port of the stored route
-FLIGHT_ROUTE = 200.0  # m of straight stored route (waypoints 10 m apart)
 FLIGHT_ON_PIPE = 1.0  # m: over the last part of the pass the vehicle flies this close to the pipe (median)
 
 
+@dataclass(frozen=True)
+class InspectionPass:
+    """One scripted pass: a stored route of ``legs`` (metres, turns in degrees, right positive), the pipe
+    ``offset`` m to the route's right (negative: left), and whether the side-scan reports it."""
+
+    legs: tuple[tuple[float, float], ...]  # (length, turn before the leg)
+    offset: float
+    sonar: bool = True
+
+    def text(self) -> str:
+        shape = " then ".join(f"{length:g} m" + (f" after a {turn:+g} deg bend" if turn else "")
+                              for length, turn in self.legs)
+        return (f"a stored route of {shape}, the pipe {abs(self.offset):.1f} m to its "
+                f"{'right' if self.offset > 0 else 'left'}{'' if self.sonar else ', the side-scan seeing nothing'}")
+
+
+INSPECTION_PASSES = (
+    InspectionPass(((200.0, 0.0),), -1.6),
+    InspectionPass(((200.0, 0.0),), 2.1),
+    InspectionPass(((100.0, 0.0), (120.0, 35.0)), -1.2),  # a bend the pass turns on its route
+    InspectionPass(((100.0, 0.0), (120.0, -60.0)), 1.4),  # sharper than TURNABOUT_TURN: flown past, then the next leg
+    InspectionPass(((200.0, 0.0),), 3.6, sonar=False),  # beyond the camera's view and no side-scan line: it must sweep
+)
+
+
 def inspection_flights(leaf: InspectSegments, ctx: MissionContext, store: Any, ns: str) -> list[str]:
-    """Fly ``leaf`` through whole passes over a straight stored route, the pipe 1–2.2 m beside it (the navigation
-    drifted since it was stored): the vehicle flies each FollowPath it commands at the inspection speed, the camera
-    sees the pipe within ±CAMERA_HALF_WIDTH of the track, the side-scan reports it on its line. Its corrections must
-    bring the vehicle onto the pipe: over the pass's last 40 % the vehicle flies within FLIGHT_ON_PIPE of it, and the
-    pass ends (SUCCESS) within twice its length in ticks. The blackboard keys it writes and the vehicle are put
-    back afterwards, so the rest of the check goes on from where it was."""
+    """Fly ``leaf`` through the scripted :data:`INSPECTION_PASSES`: the pipe beside its stored route (the navigation
+    drifted since it was stored), the vehicle flying each FollowPath it commands at the inspection speed, the camera
+    seeing the pipe within ±CAMERA_HALF_WIDTH of the track, the side-scan (where it reports) on its line. Its
+    corrections must bring the vehicle onto the pipe — over the last 40 % of the route's last leg it flies within
+    FLIGHT_ON_PIPE of it — and the pass must end (SUCCESS) in time. The blackboard keys it writes, the vehicle and the
+    camera are put back afterwards, so the rest of the check goes on from where it was."""
     backend: ScriptedBackend = ctx.backend  # type: ignore[assignment]
     assert backend.state is not None
     keep_state, keep_camera = backend.state.copy(), ctx.camera_on
@@ -500,8 +525,8 @@ def inspection_flights(leaf: InspectSegments, ctx: MissionContext, store: Any, n
     kept = {k: store.get(ns + k) for k in names}
     problems: list[str] = []
     try:
-        for k in range(INSPECTION_FLIGHTS):
-            problem = _inspection_flight(leaf, ctx, backend, store, ns, random.Random(k), 1.0 if k % 2 else -1.0)
+        for k, spec in enumerate(INSPECTION_PASSES):
+            problem = _inspection_flight(leaf, ctx, backend, store, ns, random.Random(k), spec)
             if problem:
                 problems.append(problem)
                 break
@@ -516,27 +541,29 @@ def inspection_flights(leaf: InspectSegments, ctx: MissionContext, store: Any, n
 
 
 def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: ScriptedBackend, store: Any, ns: str,
-                       rng: random.Random, side: float) -> str | None:
+                       rng: random.Random, spec: InspectionPass) -> str | None:
     p = ctx.scenario.mission
     heading = rng.uniform(-math.pi, math.pi)
-    d, right = (math.cos(heading), math.sin(heading)), (-math.sin(heading), math.cos(heading))
     n0, e0 = rng.uniform(-100.0, 100.0), rng.uniform(-100.0, 100.0)
-    waypoints = [(n0 + s * d[0], e0 + s * d[1]) for s in np.arange(0.0, FLIGHT_ROUTE + 1e-9, 10.0)]
-    offset = side * rng.uniform(1.0, 2.2)  # where the pipe truly is, across from the stored route
-
-    def across(n: float, e: float) -> tuple[float, float]:  # (along the route from its start, across from the pipe)
-        dn, de = n - n0, e - e0
-        return dn * d[0] + de * d[1], dn * right[0] + de * right[1] - offset
-
-    state = VehicleState(t=backend.t, north=n0 - 60.0 * d[0], east=e0 - 60.0 * d[1], depth=10.0, altitude=p.inspection_altitude,
-                         psi=heading, u=p.inspection_speed)
+    waypoints, psi = [(n0, e0)], heading
+    for length, turn in spec.legs:
+        psi += math.radians(turn)
+        n, e = waypoints[-1]
+        waypoints += [(n + s * math.cos(psi), e + s * math.sin(psi)) for s in np.arange(10.0, length + 1e-9, 10.0)]
+    right = (-math.sin(heading), math.cos(heading))  # the drift moves the whole route: one shift across its first leg
+    pipe = LineString([(n + spec.offset * right[0], e + spec.offset * right[1]) for n, e in waypoints])
+    last_leg = spec.legs[-1][0]
+    d = (math.cos(heading), math.sin(heading))
+    state = VehicleState(t=backend.t, north=n0 - 60.0 * d[0], east=e0 - 60.0 * d[1], depth=10.0,
+                         altitude=p.inspection_altitude, psi=heading, u=p.inspection_speed)
     backend.state = state
     if leaf.status != py_trees.common.Status.INVALID:
         leaf.stop(py_trees.common.Status.INVALID)
     ctx.camera_sightings.clear()
     path: list[tuple[float, float]] = []
     arc, executed, flown = 0.0, len(backend.executed), []
-    for _ in range(int(2 * (FLIGHT_ROUTE + 150.0) / p.inspection_speed)):
+    route_length = sum(length for length, _ in spec.legs)
+    for _ in range(int(3 * (route_length + 150.0) / p.inspection_speed)):
         backend.advance(1.0)
         new = [m for m in backend.executed[executed:] if m.kind == "follow_path"]
         executed = len(backend.executed)
@@ -546,14 +573,18 @@ def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: Scri
         if len(path) >= 2:
             arc += p.inspection_speed
             (state.north, state.east), state.psi, done = _along(path, arc)
-        along, cross = across(state.north, state.east)
-        flown.append((along, cross))
-        body = (-cross * math.sin(state.psi - heading), -cross * math.cos(state.psi - heading))  # the pipe abeam
-        if ctx.camera_on and abs(body[1]) <= CAMERA_HALF_WIDTH:
+        here = Point(state.north, state.east)
+        along = pipe.project(here)
+        nearest = pipe.interpolate(along)
+        flown.append((along, pipe.distance(here)))
+        vn, ve = nearest.x - state.north, nearest.y - state.east
+        cs, sn = math.cos(state.psi), math.sin(state.psi)
+        body = (vn * cs + ve * sn, -vn * sn + ve * cs)
+        if ctx.camera_on and abs(body[1]) <= CAMERA_HALF_WIDTH and abs(body[0]) <= CAMERA_HALF_WIDTH:
             ctx.camera_sightings.append(CameraSighting(backend.t, body[0], body[1] + rng.gauss(0.0, 0.05)))
-        pipe = (state.north - cross * right[0], state.east - cross * right[1])
-        store[ns + keys.DETECTIONS] = [ScriptedDetection(backend.t, pipe[0] + rng.gauss(0.0, 0.3), pipe[1] + rng.gauss(0.0, 0.3),
-                                                         ground_range=abs(cross))] if rng.random() < 0.5 else []
+        store[ns + keys.DETECTIONS] = [
+            ScriptedDetection(backend.t, nearest.x + rng.gauss(0.0, 0.3), nearest.y + rng.gauss(0.0, 0.3),
+                              ground_range=math.hypot(vn, ve))] if spec.sonar and rng.random() < 0.5 else []
         store[ns + keys.NOW], store[ns + keys.VEHICLE] = backend.t, state.copy()
         store[ns + keys.INSPECTION], store[ns + keys.TRACKER] = waypoints, None
         store[ns + keys.MANEUVER_DONE_IN], store[ns + keys.MANEUVER_FAILED_IN] = done, False
@@ -561,15 +592,15 @@ def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: Scri
             pass
         if leaf.status != py_trees.common.Status.RUNNING:
             break
-    where = f"(a straight {FLIGHT_ROUTE:g} m route, the pipe {abs(offset):.1f} m to its {'right' if side > 0 else 'left'})"
+    where = f"({spec.text()})"
     if leaf.status != py_trees.common.Status.SUCCESS:
         return (f"flown over a pipe {where}, it did not end its pass ({leaf.status.name} after {len(flown)} s), but it must "
                 "end it once its route is flown")
-    last = [abs(c) for a, c in flown if 0.6 * FLIGHT_ROUTE <= a <= FLIGHT_ROUTE]
+    last = [off for a, off in flown if route_length - 0.4 * last_leg <= a < route_length - 1.0]
     if not last or statistics.median(last) > FLIGHT_ON_PIPE:
         off = statistics.median(last) if last else math.inf
-        return (f"flown over a pipe {where}, it flew the last 40 % of the pass {off:.1f} m beside the pipe its camera "
-                f"saw, but it must correct its route onto the pipe (within {FLIGHT_ON_PIPE:g} m)")
+        return (f"flown over a pipe {where}, it flew the last 40 % of the route's last leg {off:.1f} m beside the pipe, "
+                f"but it must correct its route onto the pipe (within {FLIGHT_ON_PIPE:g} m)")
     return None
 
 

@@ -143,8 +143,9 @@ def test_code_ticks_zero_is_model_checking_only_and_a_negative_count_is_refused(
 
 def test_the_shipped_inspection_flies_onto_the_pipe_in_every_scripted_pass_and_the_check_puts_things_back(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """The scripted passes of the inspection: the shipped leaf ends every pass and flies its last 40 % on the pipe
-    (well inside the 1 m the check allows); the blackboard, the vehicle and the camera are as they were after."""
+    """The scripted passes of the inspection (straight, bent, sharply bent, the pipe beyond the camera with no side-scan
+    line): the shipped leaf ends every pass and flies the last 40 % of its last leg on the pipe (well inside the 1 m the
+    check allows); the blackboard, the vehicle and the camera are as they were after."""
     import statistics
 
     from pipeinspect.mission import verification_model as vm
@@ -158,9 +159,9 @@ def test_the_shipped_inspection_flies_onto_the_pipe_in_every_scripted_pass_and_t
     medians: list[float] = []
     real = statistics.median
     monkeypatch.setattr(vm.statistics, "median", lambda xs: medians.append(real(xs)) or medians[-1])
-    monkeypatch.setattr(vm, "INSPECTION_FLIGHTS", 6)
     assert harness.flight_problems(leaf) == []
-    assert len(medians) == 6 and max(medians) < 0.2, medians
+    assert len(medians) == len(vm.INSPECTION_PASSES) and max(medians) < 0.2, medians
+    assert any(not p.sonar for p in vm.INSPECTION_PASSES) and any(len(p.legs) > 1 for p in vm.INSPECTION_PASSES)
     assert {k: harness._store.get(ns + k) for k in keys.ALL_KEYS} == before
     assert (harness.backend.state.north, harness.backend.state.east) == (state.north, state.east)
     assert not harness.ctx.camera_on and leaf.status.name == "INVALID"
