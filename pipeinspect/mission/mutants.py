@@ -392,6 +392,21 @@ def _searches_behind(leaf: Any) -> None:
     leaf._pattern = pattern
 
 
+def _never_infills(leaf: Any) -> None:
+    leaf._infill_wanted = lambda tracker: False
+
+
+def _resumes_from_the_start(leaf: Any) -> None:
+    """The survey's farthest row reached is never recorded: it comes back to its first row every time."""
+    leaf._row_at = lambda state, offset: 0
+
+
+def _resumes_a_row_on(leaf: Any) -> None:
+    """The survey comes back a row past the one it was flying, which is left unflown."""
+    real = leaf._row_at
+    leaf._row_at = lambda state, offset: real(state, offset) + 1
+
+
 def _searches_without_probe(leaf: Any) -> None:
     """The local search's pattern without its probe leg along the lost line (its last two points)."""
     real = leaf._pattern
@@ -515,6 +530,12 @@ COMMAND_MUTANTS = (
      InspectSegments, _leaf_changed(InspectSegments, _popup_where_it_is)),
     ("local_search_without_probe", "the local search's pattern without its probe leg along the lost line",
      LocalSearch, _leaf_changed(LocalSearch, _searches_without_probe)),
+    ("survey_never_infills", "a survey that found nothing ends with the strips under its rows unseen", SurveyRows,
+     _leaf_changed(SurveyRows, _never_infills)),
+    ("survey_resumes_from_the_start", "the survey comes back to its first row every time", SurveyRows,
+     _leaf_changed(SurveyRows, _resumes_from_the_start)),
+    ("survey_resumes_a_row_on", "the survey comes back a row past the one it was flying", SurveyRows,
+     _leaf_changed(SurveyRows, _resumes_a_row_on)),
     ("local_search_expires_at_once", "the local search's deadline set to now", LocalSearch,
      _update_changed(LocalSearch, _search_expires_at_once)),
 )

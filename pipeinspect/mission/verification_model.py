@@ -23,8 +23,15 @@ from shapely.geometry import LineString, Point
 from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
+from pipeinspect.guidance.maneuvers import rows_waypoints
 from pipeinspect.mission import keys
-from pipeinspect.mission.behaviours.actions import InspectSegments, LocalSearch, NextPipe, TrackPipe
+from pipeinspect.mission.behaviours.actions import (
+    InspectSegments,
+    LocalSearch,
+    NextPipe,
+    SurveyRows,
+    TrackPipe,
+)
 from pipeinspect.mission.context import MissionContext
 from pipeinspect.mission.meanings import (
     MissionInputHarness,
@@ -35,7 +42,7 @@ from pipeinspect.mission.meanings import (
     mission_reference_meaning,
     next_pipe_decision,
 )
-from pipeinspect.mission.tracker import KnownPipe, StoredPosition
+from pipeinspect.mission.tracker import KnownPipe, PipeTracker, StoredPosition
 from pipeinspect.mission.tree import build_mission_tree
 from pipeinspect.perception.camera_offset import CameraSighting
 from pipeinspect.sim.scripted import ScriptedBackend, ScriptedDetection, ScriptedDetections
@@ -339,11 +346,10 @@ class MissionHarness:
         self._store[self._ns + keys.DETECTIONS] = detections
 
     def flight_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
-        """The inspection flown through whole passes over a straight pipe (:func:`inspection_flights`); other
-        leaves fly none."""
-        if not isinstance(leaf, InspectSegments):
-            return []
-        return inspection_flights(leaf, self.ctx, self._store, self._ns)
+        """The inspection flown through scripted passes (:func:`inspection_flights`), the survey through a whole
+        survey that finds nothing (:func:`survey_flight`); other leaves fly none."""
+        flight = {InspectSegments: inspection_flights, SurveyRows: survey_flight}.get(type(leaf))
+        return [] if flight is None else _put_back(flight, leaf, self.ctx, self._store, self._ns)
 
     def _next_pipe_before(self, leaf: py_trees.behaviour.Behaviour) -> NextPipeBefore | None:
         """For NextPipe: a track flown end to end (its fresh positions) half the time, a cost to budget for
@@ -510,26 +516,17 @@ INSPECTION_PASSES = (
 )
 
 
-def inspection_flights(leaf: InspectSegments, ctx: MissionContext, store: Any, ns: str) -> list[str]:
-    """Fly ``leaf`` through the scripted :data:`INSPECTION_PASSES`: the pipe beside its stored route (the navigation
-    drifted since it was stored), the vehicle flying each FollowPath it commands at the inspection speed, the camera
-    seeing the pipe within ±CAMERA_HALF_WIDTH of the track, the side-scan (where it reports) on its line. Its
-    corrections must bring the vehicle onto the pipe — over the last 40 % of the route's last leg it flies within
-    FLIGHT_ON_PIPE of it — and the pass must end (SUCCESS) in time. The blackboard keys it writes, the vehicle and the
-    camera are put back afterwards, so the rest of the check goes on from where it was."""
+def _put_back(flight: Callable[..., list[str]], leaf: Any, ctx: MissionContext, store: Any, ns: str) -> list[str]:
+    """``flight(leaf, ctx, backend, store, ns)`` with the vehicle, the camera and the blackboard keys a flight writes
+    put back afterwards (the leaf stopped), so the rest of the check goes on from where it was."""
     backend: ScriptedBackend = ctx.backend  # type: ignore[assignment]
     assert backend.state is not None
     keep_state, keep_camera = backend.state.copy(), ctx.camera_on
     names = (keys.NOW, keys.VEHICLE, keys.INSPECTION, keys.DETECTIONS, keys.TRACKER, keys.MANEUVER_DONE_IN,
-             keys.MANEUVER_FAILED_IN, keys.PHASE, keys.STATUS)
+             keys.MANEUVER_FAILED_IN, keys.PHASE, keys.STATUS, keys.BUDGET_SHORT_IN, keys.BATTERY_PCT, keys.END_REASON)
     kept = {k: store.get(ns + k) for k in names}
-    problems: list[str] = []
     try:
-        for k, spec in enumerate(INSPECTION_PASSES):
-            problem = _inspection_flight(leaf, ctx, backend, store, ns, random.Random(k), spec)
-            if problem:
-                problems.append(problem)
-                break
+        return flight(leaf, ctx, backend, store, ns)
     finally:
         if leaf.status != py_trees.common.Status.INVALID:
             leaf.stop(py_trees.common.Status.INVALID)
@@ -537,7 +534,116 @@ def inspection_flights(leaf: InspectSegments, ctx: MissionContext, store: Any, n
         ctx.camera_sightings.clear()
         for k, v in kept.items():
             store[ns + k] = v
-    return problems
+
+
+SURVEY_STEP = 20.0  # m the vehicle flies per tick of the scripted survey
+NADIR_GAP = 2.0  # m either side of the track the side-scan does not see a pipe
+
+
+def survey_flight(leaf: SurveyRows, ctx: MissionContext, backend: ScriptedBackend, store: Any, ns: str) -> list[str]:
+    """Fly ``leaf`` through a whole survey that finds nothing, interrupted twice (a sighting that came to nothing,
+    at a random point of the first pattern and of the next): the vehicle flies each Rows it commands (the guidance's
+    own layout of it, :func:`rows_waypoints`) SURVEY_STEP m a tick. Each time the survey comes back it must resume
+    on the rows it was flying, within a row of where it was; and it must end (FAILURE, phase end) only once every
+    place across the area was within the side-scan's ground range of a row flown end to end — and, with
+    ``mission.survey_infill``, outside every such row's nadir gap too."""
+    sc, p, rng = ctx.scenario, ctx.scenario.mission, random.Random(1)
+    area, sonar = sc.survey_area, sc.sensors.sidescan
+    bearing = math.radians(area.bearing)
+    altitude = p.survey_altitude if p.survey_depth <= 0.0 else 0.0
+    reach = math.sqrt(max(sonar.range**2 - altitude**2, 0.0))
+
+    def across(n: float, e: float) -> float:
+        return -(n - area.north) * math.sin(bearing) + (e - area.east) * math.cos(bearing)
+
+    tracker = PipeTracker(p)
+    state = VehicleState(t=backend.t, north=area.north - 30.0 * math.cos(bearing), east=area.east - 30.0 * math.sin(bearing),
+                         depth=5.0, altitude=p.survey_altitude, psi=bearing, u=sc.vehicle.cruise_speed)
+    backend.state = state
+    if leaf.status != py_trees.common.Status.INVALID:
+        leaf.stop(py_trees.common.Status.INVALID)
+    interrupts = [rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8)]
+    rows_flown: list[float] = []  # across of each row flown end to end
+    path: list[tuple[float, float]] = []
+    row_arcs: list[tuple[float, float, float]] = []  # (arc at its start, arc at its end, across) of the Rows' rows
+    rows_lines: tuple[float, float] = (0.0, 1.0)  # (first row's across, hstep) of the Rows flown
+    arc, executed, done = 0.0, len(backend.executed), False
+    problems: list[str] = []
+    for _ in range(4000):
+        store[ns + keys.NOW], store[ns + keys.VEHICLE], store[ns + keys.TRACKER] = backend.t, state.copy(), tracker
+        store[ns + keys.MANEUVER_DONE_IN], store[ns + keys.MANEUVER_FAILED_IN] = done, False
+        store[ns + keys.BUDGET_SHORT_IN], store[ns + keys.BATTERY_PCT] = False, 90.0
+        for _ in leaf.tick():
+            pass
+        if leaf.status != py_trees.common.Status.RUNNING:
+            break
+        new = [m for m in backend.executed[executed:] if m.kind == "rows"]
+        executed = len(backend.executed)
+        if new:
+            m = new[-1]
+            if problems := _resumed_far(m, ctx, across(state.north, state.east), rows_lines, arc, path):
+                return problems
+            pts = rows_waypoints(m, ctx.frame)
+            path, arc, done = [(state.north, state.east), *pts], 0.0, False
+            cum = np.concatenate([[0.0], np.cumsum([math.dist(a, b) for a, b in itertools.pairwise(path)])])
+            row_arcs = [(float(cum[1 + 2 * i]), float(cum[2 + 2 * i]), across(*pts[2 * i])) for i in range(len(pts) // 2)]
+            first = across(*pts[0])
+            rows_lines = (first, m.hstep)
+        if len(path) >= 2 and not done:
+            before = arc
+            arc += SURVEY_STEP
+            (state.north, state.east), state.psi, done = _along(path, arc)
+            rows_flown += [c for a0, a1, c in row_arcs if before < a1 <= arc]
+            total = sum(math.dist(a, b) for a, b in itertools.pairwise(path))
+            if interrupts and arc >= interrupts[0] * total and not done:
+                interrupts.pop(0)  # a sighting: the tree leaves the survey, which comes back to it later
+                leaf.stop(py_trees.common.Status.INVALID)
+        backend.advance(SURVEY_STEP / sc.vehicle.cruise_speed)
+    if leaf.status != py_trees.common.Status.FAILURE or store[ns + keys.PHASE] != keys.Phase.END:
+        return [f"flown through a survey that finds nothing, it did not end it ({leaf.status.name}), but it must end "
+                "with phase end once the area is covered"]
+    gap = NADIR_GAP if p.survey_infill else 0.0
+    for c in np.arange(0.0, area.width + 1e-9, 1.0):
+        if not any(gap <= abs(c - r) <= reach for r in rows_flown):
+            seen = "its side-scan's ground range" + (" (out of every nadir gap)" if gap else "")
+            return [f"flown through a survey that finds nothing, it ended with the strip {c:.0f} m across the area "
+                    f"never within {seen} of a row flown end to end (rows at "
+                    f"{', '.join(str(r) for r in sorted({round(x) for x in rows_flown}))} m), but it must "
+                    "cover the whole area before it ends"]
+    return []
+
+
+def _resumed_far(m: Any, ctx: MissionContext, here: float, lines: tuple[float, float], arc: float,
+                 path: list[tuple[float, float]]) -> list[str]:
+    """A Rows commanded as the survey comes back (``path`` was being flown, ``arc`` m of it): it must start on the
+    row lines it was flying, within a row of the vehicle (``here``, m across)."""
+    if not path or arc >= sum(math.dist(a, b) for a, b in itertools.pairwise(path)):
+        return []  # the first Rows, or the next pass after one flown to its end
+    sc = ctx.scenario
+    area, bearing = sc.survey_area, math.radians(sc.survey_area.bearing)
+    n, e = ctx.frame.ned(math.degrees(m.lat), math.degrees(m.lon))
+    start = -(n - area.north) * math.sin(bearing) + (e - area.east) * math.cos(bearing)
+    first, hstep = lines
+    k = (start - first) / hstep
+    if abs(k - round(k)) * hstep <= 1.0 and here - hstep - 1.0 <= start <= here + hstep + 1.0:
+        return []
+    return [f"interrupted {round(here):d} m across the area, on rows {round(first):d} + k x {hstep:g} m, the survey "
+            f"came back with Rows starting {round(start):d} m across, but it must resume on the row it was flying (within a row)"]
+
+
+def inspection_flights(leaf: InspectSegments, ctx: MissionContext, backend: ScriptedBackend, store: Any,
+                       ns: str) -> list[str]:
+    """Fly ``leaf`` through the scripted :data:`INSPECTION_PASSES`: the pipe beside its stored route (the navigation
+    drifted since it was stored), the vehicle flying each FollowPath it commands at the inspection speed, the camera
+    seeing the pipe within ±CAMERA_HALF_WIDTH of the track, the side-scan (where it reports) on its line. Its
+    corrections must bring the vehicle onto the pipe — over the last 40 % of the route's last leg it flies within
+    FLIGHT_ON_PIPE of it — and the pass must end (SUCCESS) in time. The blackboard keys it writes, the vehicle and the
+    camera are put back afterwards (:func:`_put_back`)."""
+    for k, spec in enumerate(INSPECTION_PASSES):
+        problem = _inspection_flight(leaf, ctx, backend, store, ns, random.Random(k), spec)
+        if problem:
+            return [problem]
+    return []
 
 
 def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: ScriptedBackend, store: Any, ns: str,

@@ -165,3 +165,27 @@ def test_the_shipped_inspection_flies_onto_the_pipe_in_every_scripted_pass_and_t
     assert {k: harness._store.get(ns + k) for k in keys.ALL_KEYS} == before
     assert (harness.backend.state.north, harness.backend.state.east) == (state.north, state.east)
     assert not harness.ctx.camera_on and leaf.status.name == "INVALID"
+
+
+def test_the_shipped_survey_resumes_where_it_was_and_covers_the_area_in_its_scripted_flight() -> None:
+    """The scripted survey (interrupted twice, nothing found): the shipped leaf comes back on the row it was flying
+    and, its rows 70 m apart against a ~49 m ground range, flies the infill pass half a row across before it ends."""
+    import math
+
+    from pipeinspect.mission.behaviours.actions import SurveyRows
+
+    root, _, harness = conformance_subject()
+    leaf = next(n for n in root.iterate() if isinstance(n, SurveyRows))
+    executed = len(harness.backend.executed)
+    assert harness.flight_problems(leaf) == []
+    rows = [m for m in harness.backend.executed[executed:] if m.kind == "rows"]
+    area = harness.ctx.scenario.survey_area
+    b = math.radians(area.bearing)
+
+    def across(m: object) -> float:
+        n, e = harness.ctx.frame.ned(math.degrees(m.lat), math.degrees(m.lon))  # type: ignore[attr-defined]
+        return -(n - area.north) * math.sin(b) + (e - area.east) * math.cos(b)
+
+    starts = [round(across(m), 6) + 0.0 for m in rows]
+    hstep = harness.ctx.params.survey_hstep
+    assert len(rows) == 4 and starts[0] == 0.0 and starts[-1] == pytest.approx(hstep / 2), starts
