@@ -392,6 +392,21 @@ def _searches_behind(leaf: Any) -> None:
     leaf._pattern = pattern
 
 
+def _approaches_backwards(leaf: Any) -> None:
+    """The approach leads its Goto along the pipe against the way the vehicle heads."""
+    real_update = leaf.update
+
+    def update() -> Any:
+        state = leaf.vehicle()
+        tracker = leaf.get(keys.TRACKER)
+        if leaf._sign == 0.0 and state is not None and tracker is not None and tracker.direction is not None:
+            d = tracker.direction
+            leaf._sign = -1.0 if math.cos(state.psi) * d[0] + math.sin(state.psi) * d[1] >= 0.0 else 1.0
+        return real_update()
+
+    leaf.update = update
+
+
 def _never_infills(leaf: Any) -> None:
     leaf._infill_wanted = lambda tracker: False
 
@@ -530,6 +545,8 @@ COMMAND_MUTANTS = (
      InspectSegments, _leaf_changed(InspectSegments, _popup_where_it_is)),
     ("local_search_without_probe", "the local search's pattern without its probe leg along the lost line",
      LocalSearch, _leaf_changed(LocalSearch, _searches_without_probe)),
+    ("approach_backwards", "the approach led back along the pipe, against the way the vehicle heads", ApproachPipe,
+     _leaf_changed(ApproachPipe, _approaches_backwards)),
     ("survey_never_infills", "a survey that found nothing ends with the strips under its rows unseen", SurveyRows,
      _leaf_changed(SurveyRows, _never_infills)),
     ("survey_resumes_from_the_start", "the survey comes back to its first row every time", SurveyRows,

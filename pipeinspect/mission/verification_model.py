@@ -26,6 +26,7 @@ from pipeinspect.geo import LocalFrame
 from pipeinspect.guidance.maneuvers import rows_waypoints
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import (
+    ApproachPipe,
     InspectSegments,
     LocalSearch,
     NextPipe,
@@ -228,6 +229,7 @@ class MissionHarness:
         self._fix_over = False
         self._fixed_before: frozenset[str] = frozenset()
         self._fix_wanted = False
+        self._first_command = False
         self._pipe_east, self._clutter = 0.0, True
         self._next_pipe = next_pipe_decision(ctx)
         self._before: NextPipeBefore | None = None
@@ -306,6 +308,7 @@ class MissionHarness:
         # last: the leaf's first maneuver of its run must be it (the inspection's, given a route to fly).
         point = getattr(getattr(leaf, "fix", None), "point", None)
         p = self.ctx.params
+        self._first_command = commanded_at is None
         self._fix_wanted = (point is not None and commanded_at is None and tracker is not None
                             and store.get(self._ns + keys.VEHICLE) is not None and point in p.popup_at
                             and point not in self._fixed_before
@@ -415,6 +418,8 @@ class MissionHarness:
             problems.append("it streamed no Reference this tick, but it must stream one every tick it tracks: the "
                             "vehicle heads for a stale point")
         point = getattr(getattr(leaf, "fix", None), "point", None)
+        if isinstance(leaf, ApproachPipe) and self._first_command:
+            problems += self._approach_side_problems(new, situation)
         if self._fix_wanted and new and new[0].kind != "popup":
             problems.append(f"it started with {new[0].kind} without the GPS fix the scenario asks for at {point} "
                             "(mission.popup_at, not yet flown on this track), but it must fly that fix first")
@@ -431,6 +436,23 @@ class MissionHarness:
         if isinstance(leaf, LocalSearch):
             problems += self._search_deadline_problems(new, situation)
         return problems
+
+    def _approach_side_problems(self, new: list[Any], situation: Situation) -> list[str]:
+        """The approach's first Goto leads ahead along the pipe the way the vehicle heads (clearly along or against
+        it: more than about 12 degrees off square), not back behind it: it arrives heading along the pipe."""
+        tracker, state = situation.tracker, situation.state
+        d = getattr(tracker, "direction", None)
+        if d is None or state is None or not new:
+            return []
+        standoff = tracker.standoff_point((state.north, state.east))
+        heading = math.cos(state.psi) * d[0] + math.sin(state.psi) * d[1]
+        if standoff is None or abs(heading) < 0.2:
+            return []
+        n, e = situation.place(new[0])
+        if ((n - standoff[0]) * d[0] + (e - standoff[1]) * d[1]) * heading >= 0.0:
+            return []
+        return ["it led its approach back along the pipe, against the way the vehicle heads, but it must lead it "
+                "ahead the way the vehicle heads (it arrives heading along the pipe, without turning about)"]
 
     def _inspection_problems(self, leaf: py_trees.behaviour.Behaviour, new: list[Any]) -> list[str]:
         """The inspection ends only when its route is flown (its FollowPath done) or there is none to fly
