@@ -328,6 +328,13 @@ def _never_fixes(leaf: Any) -> None:
     leaf.fix.wanted = lambda tracker: False
 
 
+def _fixes_however_near(leaf: Any) -> None:
+    """The GPS fix is wanted however little the vehicle travelled since the last one (popup_min_distance ignored)."""
+    fix = leaf.fix
+    fix.wanted = lambda tracker: (tracker is not None and fix.point in fix.ctx.params.popup_at
+                                  and fix.point not in tracker.fixes_done)
+
+
 def _popup_where_it_is(leaf: Any) -> None:
     """The inspection's PopUp flagged FLG_CURR_POS: the vehicle surfaces where it is, not on the route's approach."""
     real = leaf.fix.popup
@@ -541,6 +548,8 @@ COMMAND_MUTANTS = (
      ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _never_fixes)),
     ("inspection_never_fixes", "the inspection never asks for the GPS fix popup_at names", InspectSegments,
      _leaf_changed(InspectSegments, _never_fixes)),
+    ("inspection_fixes_however_near", "the inspection asks for a GPS fix however little was travelled since the "
+     "last", InspectSegments, _leaf_changed(InspectSegments, _fixes_however_near)),
     ("inspection_popup_where_it_is", "the inspection's GPS pop-up where the vehicle is, not on the route's approach",
      InspectSegments, _leaf_changed(InspectSegments, _popup_where_it_is)),
     ("local_search_without_probe", "the local search's pattern without its probe leg along the lost line",

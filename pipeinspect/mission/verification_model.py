@@ -83,9 +83,9 @@ def _scenario() -> Scenario:
         "name": "verification",
         "origin": {"lat": 41.185, "lon": -8.7062},
         "survey_area": {"north": 0.0, "east": 0.0, "length": 200.0, "width": 200.0, "bearing": 30.0},
-        # A second pipe wanted, not a third: NextPipe's decision goes both ways. GPS pop-ups at both points, after any
-        # distance: the return's and the inspection's fix stages run too.
-        "mission": {"pipelines": 2, "popup_at": ["first_end", "before_inspection"], "popup_min_distance": 0.0},
+        # A second pipe wanted, not a third: NextPipe's decision goes both ways. GPS pop-ups at both points, 50 m after
+        # the last fix (the harness's trackers have travelled 0-200 m since): the fix stages run, and are skipped too.
+        "mission": {"pipelines": 2, "popup_at": ["first_end", "before_inspection"], "popup_min_distance": 50.0},
         "restricted_zones": [{"name": "verification_zone", "polygon": [[2000.0, 2000.0], [2000.0, 2100.0], [2100.0, 2100.0], [2100.0, 2000.0]],
                               "warning_distance": 20.0}],
     })
@@ -228,7 +228,8 @@ class MissionHarness:
         self._stopped_with_camera = False
         self._fix_over = False
         self._fixed_before: frozenset[str] = frozenset()
-        self._fix_wanted = False
+        self._fix_wanted = self._fix_due = False
+        self._odometry_rng = random.Random(0)  # its own: the checker's draws stay as they were without it
         self._first_command = False
         self._pipe_east, self._clutter = 0.0, True
         self._next_pipe = next_pipe_decision(ctx)
@@ -241,6 +242,8 @@ class MissionHarness:
         b.advance(1.0)
         self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5,
                        keys.BUDGET_SHORT_IN: rng.random() < 0.1}
+        if fresh:
+            self._travelled_since_fix()
         if not fresh or (self._prepared and rng.random() > 0.15):
             return  # a new concrete context for about one fresh start in seven (the topics ticks are costly)
         self._prepared = True
@@ -258,6 +261,7 @@ class MissionHarness:
         for t in self.topics:  # the real subscribers fill vehicle_state, tracker, maneuver_state …
             for _ in t.tick():
                 pass
+        self._travelled_since_fix()
         tracker = self._store.get(self._ns + keys.TRACKER)
         if tracker is not None and rng.random() < 0.3:  # a pipe inspected already, and others seen crossing it
             tracker.known.append(KnownPipe(((-5000.0, -5000.0), (-5000.0, -4900.0)), None, None, None))
@@ -269,6 +273,16 @@ class MissionHarness:
         # Where the inspected pipe truly runs: the stored route's line (north from (n0, e0)) moved across by up
         # to 2.5 m (the navigation drifted since it was stored); half the histories add side-scan clutter.
         self._pipe_east, self._clutter = e0 + rng.uniform(-2.5, 2.5), rng.random() < 0.5
+
+    def _travelled_since_fix(self) -> None:
+        """The tracker's vehicle travelled 0-200 m since its last fix (popup_min_distance: 50 m), drawn afresh for
+        each history from the harness's own generator (the checker's draws stay as they were without it)."""
+        tracker = self._store.get(self._ns + keys.TRACKER)
+        if tracker is None:
+            return
+        t = self.backend.t
+        tracker.odometry = [(t - 200.0, 0.0), (t, self._odometry_rng.uniform(0.0, 4.0 * self.ctx.params.popup_min_distance))]
+        tracker.last_fix_time = t - 200.0
 
     def concretise(self, leaf: py_trees.behaviour.Behaviour, values: Any) -> None:
         self.ctx.overrides = {**{k: bool(v) for k, v in values.items() if k in keys.INPUT_KEYS}, **self._extra}
@@ -309,10 +323,9 @@ class MissionHarness:
         point = getattr(getattr(leaf, "fix", None), "point", None)
         p = self.ctx.params
         self._first_command = commanded_at is None
-        self._fix_wanted = (point is not None and commanded_at is None and tracker is not None
-                            and store.get(self._ns + keys.VEHICLE) is not None and point in p.popup_at
-                            and point not in self._fixed_before
-                            and tracker.distance_since_fix() >= p.popup_min_distance
+        self._fix_due = (point is not None and tracker is not None and point in p.popup_at
+                         and point not in self._fixed_before and tracker.distance_since_fix() >= p.popup_min_distance)
+        self._fix_wanted = (self._fix_due and commanded_at is None and store.get(self._ns + keys.VEHICLE) is not None
                             and (not isinstance(leaf, InspectSegments) or len(self._waypoints) >= 2))
 
     def _fly_inspection(self) -> None:
@@ -426,6 +439,10 @@ class MissionHarness:
         if point in self._fixed_before and any(m.kind == "popup" for m in new):
             problems.append(f"it commanded a GPS pop-up at {point}, where this track's fix was flown already, but it "
                             "must fix once per point: the vehicle surfaces again for nothing")
+        elif not self._fix_due and any(m.kind == "popup" for m in new):
+            problems.append(f"it commanded a GPS pop-up at {point} that the scenario does not ask for (mission.popup_at, "
+                            "or less than popup_min_distance travelled since the last fix), but it must surface only "
+                            "for the fixes asked for")
         tracker = situation.tracker
         if (isinstance(leaf, TrackPipe) and running and tracker is not None and tracker.direction is not None
                 and tracker.frontier is not None and tracker.side not in (-1.0, 1.0)):
