@@ -23,7 +23,7 @@ from shapely.geometry import LineString, Point
 from pipeinspect.config.loader import scenario_from_dict
 from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
-from pipeinspect.guidance.maneuvers import rows_waypoints
+from pipeinspect.guidance.maneuvers import Rows, rows_waypoints
 from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.actions import (
     ApproachPipe,
@@ -364,7 +364,8 @@ class MissionHarness:
     def flight_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
         """The inspection flown through scripted passes (:func:`inspection_flights`), the survey through a whole
         survey that finds nothing (:func:`survey_flight`); other leaves fly none."""
-        flight = {InspectSegments: inspection_flights, SurveyRows: survey_flight}.get(type(leaf))
+        flights: dict[type, Callable[..., list[str]]] = {InspectSegments: inspection_flights, SurveyRows: survey_flight}
+        flight = flights.get(type(leaf))
         return [] if flight is None else _put_back(flight, leaf, self.ctx, self._store, self._ns)
 
     def _next_pipe_before(self, leaf: py_trees.behaviour.Behaviour) -> NextPipeBefore | None:
@@ -616,7 +617,7 @@ def survey_flight(leaf: SurveyRows, ctx: MissionContext, backend: ScriptedBacken
             pass
         if leaf.status != py_trees.common.Status.RUNNING:
             break
-        new = [m for m in backend.executed[executed:] if m.kind == "rows"]
+        new = [m for m in backend.executed[executed:] if isinstance(m, Rows)]
         executed = len(backend.executed)
         if new:
             m = new[-1]
