@@ -83,7 +83,7 @@ def build_predefined_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         FailsafeNeeded("failsafe_needed", ctx), Surface("emergency_surface", ctx), KeepStation("stationKeepingTask", ctx),
     ])
     survey = Sequence("survey", memory=False, children=[InPhase("surveying", ctx, keys.Phase.SEARCH),
-                                                          SurveyRows("RowsTask", ctx)])
+                                                          SurveyRows("RowsTask", ctx, infill=False)])
     plan = Sequence("plan_pass", memory=False, children=[InPhase("survey_done", ctx, keys.Phase.END),
                                                          _Once("pass_planned", ctx), PlanPass("order_positions", ctx)])
     inspect = Sequence("inspect_pipeline", memory=False, children=[InPhase("inspection_phase", ctx, keys.Phase.INSPECT),

@@ -153,6 +153,9 @@ class SurveyRows(ManeuverLeaf):
     Resumes at the farthest row reached so far when re-entered (after a sighting that was
     lost, or after a pipe was inspected: the rows already flown are not flown again) — after
     an inspection, first by a Goto to each place where another pipe was seen crossing.
+    A survey complete with no pipe found, its rows farther apart than the side-scan's ground
+    range, is flown once more half a row across (``mission.survey_infill``): the strip under
+    each row, in its nadir gap, was seen by no row.
     FAILURE (and ``phase`` = end) when the survey is complete, or when ``budgetShort`` says
     the budget no longer covers another pipe (then ``end_reason`` says why). Reads
     ``tracker``, ``budgetShort``, ``battery_pct``.
@@ -161,6 +164,10 @@ class SurveyRows(ManeuverLeaf):
     READS = (*ManeuverLeaf.READS, keys.TRACKER, keys.BUDGET_SHORT_IN, keys.BATTERY_PCT)
     WRITES = (keys.STATUS, keys.PHASE, keys.END_REASON)
     STATUS = keys.Status.SEARCH
+
+    def __init__(self, name: str, ctx: MissionContext, infill: bool = True) -> None:
+        super().__init__(name, ctx)
+        self.infill = infill  # False: one lawnmower, whatever mission.survey_infill says (the predefined plan's)
 
     def initialise(self) -> None:
         super().initialise()
@@ -205,10 +212,9 @@ class SurveyRows(ManeuverLeaf):
     def _infill_wanted(self, tracker: PipeTracker | None) -> bool:
         """The survey just flown found no pipe and its rows leave the strip under each row unseen: the
         neighbouring rows' swaths do not reach it (with a tenth to spare, where the detector is weakest)."""
-        p, sonar = self.ctx.params, self.ctx.scenario.sensors.sidescan
-        altitude = p.survey_altitude if p.survey_depth <= 0.0 else 0.0
-        reach = math.sqrt(max(sonar.range**2 - altitude**2, 0.0))
-        return (p.survey_infill and tracker is not None and not tracker.known and tracker.survey_offset == 0.0
+        p = self.ctx.params
+        reach = swath_at(self.ctx.scenario.sensors.sidescan.range, p.survey_altitude if p.survey_depth <= 0.0 else 0.0)
+        return (self.infill and p.survey_infill and tracker is not None and not tracker.known and tracker.survey_offset == 0.0
                 and p.survey_hstep > 0.9 * reach and self.ctx.scenario.survey_area.width >= p.survey_hstep)
 
     def _row_at(self, state: VehicleState, offset: float) -> int:
