@@ -335,6 +335,18 @@ def _fixes_however_near(leaf: Any) -> None:
                                   and fix.point not in tracker.fixes_done)
 
 
+def _fix_ignores_velocity(leaf: Any) -> None:
+    """The fix takes all the estimate's motion at the surface for its jump, the reported velocity's share too."""
+    real = leaf.fix.watch
+
+    def watch(state: Any) -> None:
+        still = state.copy()
+        still.vn = still.ve = 0.0
+        real(still)
+
+    leaf.fix.watch = watch
+
+
 def _popup_where_it_is(leaf: Any) -> None:
     """The inspection's PopUp flagged FLG_CURR_POS: the vehicle surfaces where it is, not on the route's approach."""
     real = leaf.fix.popup
@@ -548,6 +560,8 @@ COMMAND_MUTANTS = (
      ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _never_fixes)),
     ("inspection_never_fixes", "the inspection never asks for the GPS fix popup_at names", InspectSegments,
      _leaf_changed(InspectSegments, _never_fixes)),
+    ("return_fix_ignores_velocity", "the return's GPS fix takes the vehicle's own motion at the surface for the jump",
+     ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _fix_ignores_velocity)),
     ("inspection_fixes_however_near", "the inspection asks for a GPS fix however little was travelled since the "
      "last", InspectSegments, _leaf_changed(InspectSegments, _fixes_however_near)),
     ("inspection_popup_where_it_is", "the inspection's GPS pop-up where the vehicle is, not on the route's approach",

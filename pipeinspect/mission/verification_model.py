@@ -30,6 +30,7 @@ from pipeinspect.mission.behaviours.actions import (
     InspectSegments,
     LocalSearch,
     NextPipe,
+    ReturnToLastKnown,
     SurveyRows,
     TrackPipe,
 )
@@ -363,8 +364,10 @@ class MissionHarness:
 
     def flight_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
         """The inspection flown through scripted passes (:func:`inspection_flights`), the survey through a whole
-        survey that finds nothing (:func:`survey_flight`); other leaves fly none."""
-        flights: dict[type, Callable[..., list[str]]] = {InspectSegments: inspection_flights, SurveyRows: survey_flight}
+        survey that finds nothing (:func:`survey_flight`), the return through its GPS fix (:func:`fix_flight`);
+        other leaves fly none."""
+        flights: dict[type, Callable[..., list[str]]] = {InspectSegments: inspection_flights, SurveyRows: survey_flight,
+                                                          ReturnToLastKnown: fix_flight}
         flight = flights.get(type(leaf))
         return [] if flight is None else _put_back(flight, leaf, self.ctx, self._store, self._ns)
 
@@ -574,6 +577,69 @@ def _put_back(flight: Callable[..., list[str]], leaf: Any, ctx: MissionContext, 
         ctx.camera_sightings.clear()
         for k, v in kept.items():
             store[ns + k] = v
+
+
+FIX_TOLERANCE = 0.1  # of the jump (+ 0.1 m): the fix's share of each stored position, as the distance says
+
+
+def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBackend, store: Any,
+               ns: str) -> list[str]:
+    """Fly ``leaf`` through its GPS fix at the first end of a 200 m track: the vehicle, 18 m beside the last stored
+    position, surfaces at 1 m/s on along the pipe, and at its second tick at the surface the navigation estimate
+    jumps 2-6 m (the GPS fix; the reported velocity does not explain it), then the PopUp is done. The fix must move
+    each position stored since the previous fix by its share of that jump, in proportion to the distance travelled
+    since (the last nearly by all of it), and the frontier by all of it."""
+    p, rng = ctx.scenario.mission, random.Random(2)
+    tracker = PipeTracker(p)
+    t0 = backend.t
+    n0, e0 = rng.uniform(-100.0, 100.0), rng.uniform(-100.0, 100.0)
+    for k in range(21):  # a pipe tracked north, a position every 10 m
+        tracker.log_odometry(t0 + 10.0 * k, n0 + 10.0 * k, e0 + 18.0, 8.0)
+        tracker.positions.append(StoredPosition(t0 + 10.0 * k, n0 + 10.0 * k, e0, 0.0, 0.0, 0.9, tracker.pipe_first_pass,
+                                                True))
+    tracker.last_fix_time, tracker.frontier, tracker.direction, tracker.side = t0, (n0 + 200.0, e0), (1.0, 0.0), 1.0
+    before = [(q.north, q.east, tracker._distance_at(q.t)) for q in tracker.positions]
+    jump = (rng.choice((-1.0, 1.0)) * rng.uniform(2.0, 6.0), rng.choice((-1.0, 1.0)) * rng.uniform(2.0, 6.0))
+    backend.advance(200.0)
+    state = VehicleState(t=backend.t, north=n0 + 200.0, east=e0 + 18.0, depth=8.0, altitude=p.tracking_altitude,
+                         psi=0.0, u=1.0, vn=1.0)
+    backend.state = state
+    if leaf.status != py_trees.common.Status.INVALID:
+        leaf.stop(py_trees.common.Status.INVALID)
+    executed, up, done = len(backend.executed), 0, False
+    for _ in range(60):
+        store[ns + keys.NOW], store[ns + keys.VEHICLE], store[ns + keys.TRACKER] = backend.t, state.copy(), tracker
+        store[ns + keys.MANEUVER_DONE_IN], store[ns + keys.MANEUVER_FAILED_IN] = done, False
+        for _ in leaf.tick():
+            pass
+        popups = [m for m in backend.executed[executed:] if m.kind == "popup"]
+        if done or leaf.status != py_trees.common.Status.RUNNING or (not popups and len(backend.executed) > executed):
+            break
+        backend.advance(1.0)
+        state.t, state.north = backend.t, state.north + 1.0
+        state.depth = max(state.depth - 1.0, 0.0)
+        if state.depth <= 0.0:
+            up += 1
+            if up == 2:
+                state.north, state.east = state.north + jump[0], state.east + jump[1]
+            done = up >= 2 + int(p.popup_duration)
+        tracker.log_odometry(backend.t, state.north, state.east, state.depth)
+    where = f"(a jump of {jump[0]:+.1f} m north, {jump[1]:+.1f} m east at the surface)"
+    if not any(m.kind == "popup" for m in backend.executed[executed:]):
+        return ["flown to its first end with popup_at asking for a fix there, it commanded no PopUp, but it must fly "
+                "the fix"]
+    total = tracker._distance_at(backend.t)
+    for q, (n, e, s) in zip(tracker.positions, before, strict=True):
+        share = s / total
+        moved = (q.north - n, q.east - e)
+        if math.dist(moved, (share * jump[0], share * jump[1])) > FIX_TOLERANCE * math.hypot(*jump) + 0.1:
+            return [f"flown through its GPS fix {where}, it moved the position stored {s:.0f} m after the previous fix "
+                    f"by ({moved[0]:+.2f}, {moved[1]:+.2f}) m, but it must move it by its share of the jump "
+                    f"({share:.2f}: the distance since the previous fix over the distance at this one)"]
+    if tracker.frontier is None or math.dist(tracker.frontier, (n0 + 200.0 + jump[0], e0 + jump[1])) > 0.2:
+        return [f"flown through its GPS fix {where}, it left the frontier at {tracker.frontier}, but it must move it "
+                "by the whole jump"]
+    return []
 
 
 SURVEY_STEP = 20.0  # m the vehicle flies per tick of the scripted survey
