@@ -585,10 +585,11 @@ FIX_TOLERANCE = 0.1  # of the jump (+ 0.1 m): the fix's share of each stored pos
 def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBackend, store: Any,
                ns: str) -> list[str]:
     """Fly ``leaf`` through its GPS fix at the first end of a 200 m track: the vehicle, 18 m beside the last stored
-    position, surfaces at 1 m/s on along the pipe, and at its second tick at the surface the navigation estimate
+    position, surfaces at 1 m/s (2 s ticks, crabbing), and at its second tick at the surface the navigation estimate
     jumps 2-6 m (the GPS fix; the reported velocity does not explain it), then the PopUp is done. The fix must move
     each position stored since the previous fix by its share of that jump, in proportion to the distance travelled
-    since (the last nearly by all of it), and the frontier by all of it."""
+    since (the last nearly by all of it), keep it in a frame off by nothing (every reading agrees), and move the
+    frontier by all of the jump."""
     p, rng = ctx.scenario.mission, random.Random(2)
     tracker = PipeTracker(p)
     t0 = backend.t
@@ -601,8 +602,9 @@ def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBa
     before = [(q.north, q.east, tracker._distance_at(q.t)) for q in tracker.positions]
     jump = (rng.choice((-1.0, 1.0)) * rng.uniform(2.0, 6.0), rng.choice((-1.0, 1.0)) * rng.uniform(2.0, 6.0))
     backend.advance(200.0)
+    vn, ve, dt = 0.8, 0.6, 2.0  # on along the pipe, crabbing; 2 s ticks
     state = VehicleState(t=backend.t, north=n0 + 200.0, east=e0 + 18.0, depth=8.0, altitude=p.tracking_altitude,
-                         psi=0.0, u=1.0, vn=1.0)
+                         psi=math.atan2(ve, vn), u=1.0, vn=vn, ve=ve)
     backend.state = state
     if leaf.status != py_trees.common.Status.INVALID:
         leaf.stop(py_trees.common.Status.INVALID)
@@ -615,14 +617,14 @@ def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBa
         popups = [m for m in backend.executed[executed:] if m.kind == "popup"]
         if done or leaf.status != py_trees.common.Status.RUNNING or (not popups and len(backend.executed) > executed):
             break
-        backend.advance(1.0)
-        state.t, state.north = backend.t, state.north + 1.0
+        backend.advance(dt)
+        state.t, state.north, state.east = backend.t, state.north + vn * dt, state.east + ve * dt
         state.depth = max(state.depth - 1.0, 0.0)
         if state.depth <= 0.0:
             up += 1
             if up == 2:
                 state.north, state.east = state.north + jump[0], state.east + jump[1]
-            done = up >= 2 + int(p.popup_duration)
+            done = up >= 2 + int(p.popup_duration / dt)
         tracker.log_odometry(backend.t, state.north, state.east, state.depth)
     where = f"(a jump of {jump[0]:+.1f} m north, {jump[1]:+.1f} m east at the surface)"
     if not any(m.kind == "popup" for m in backend.executed[executed:]):
@@ -636,6 +638,10 @@ def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBa
             return [f"flown through its GPS fix {where}, it moved the position stored {s:.0f} m after the previous fix "
                     f"by ({moved[0]:+.2f}, {moved[1]:+.2f}) m, but it must move it by its share of the jump "
                     f"({share:.2f}: the distance since the previous fix over the distance at this one)"]
+        if q.nav_offset is not None and math.hypot(*q.nav_offset) > 0.1:
+            return [f"flown through its GPS fix {where}, every reading at the surface agreeing, it kept the position "
+                    f"stored {s:.0f} m after the previous fix in a frame {math.hypot(*q.nav_offset):.2f} m off, but it "
+                    "must find the frame the last reading set right when all readings agree"]
     if tracker.frontier is None or math.dist(tracker.frontier, (n0 + 200.0 + jump[0], e0 + jump[1])) > 0.2:
         return [f"flown through its GPS fix {where}, it left the frontier at {tracker.frontier}, but it must move it "
                 "by the whole jump"]
