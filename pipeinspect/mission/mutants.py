@@ -347,6 +347,26 @@ def _fix_ignores_velocity(leaf: Any) -> None:
     leaf.fix.watch = watch
 
 
+def _flies_the_route_it_was_given(leaf: Any) -> None:
+    """The inspection flies the route it was given as it began, not the one planned again from the positions its
+    GPS fix corrected."""
+    real_initialise, real_update, real_start = leaf.initialise, leaf.update, leaf._start
+    given: dict[str, Any] = {}
+
+    def initialise() -> None:
+        given.clear()
+        real_initialise()
+
+    def update() -> Any:
+        given.setdefault("route", leaf.get(keys.INSPECTION))
+        return real_update()
+
+    def start(state: Any, waypoints: Any, again: bool = False) -> None:
+        real_start(state, waypoints if again or not given.get("route") else given["route"], again)
+
+    leaf.initialise, leaf.update, leaf._start = initialise, update, start
+
+
 def _popup_where_it_is(leaf: Any) -> None:
     """The inspection's PopUp flagged FLG_CURR_POS: the vehicle surfaces where it is, not on the route's approach."""
     real = leaf.fix.popup
@@ -564,6 +584,8 @@ COMMAND_MUTANTS = (
      ReturnToLastKnown, _leaf_changed(ReturnToLastKnown, _fix_ignores_velocity)),
     ("inspection_fixes_however_near", "the inspection asks for a GPS fix however little was travelled since the "
      "last", InspectSegments, _leaf_changed(InspectSegments, _fixes_however_near)),
+    ("inspection_ignores_its_fix", "the inspection flies the route it was given, not the one its GPS fix corrected",
+     InspectSegments, _leaf_changed(InspectSegments, _flies_the_route_it_was_given)),
     ("inspection_popup_where_it_is", "the inspection's GPS pop-up where the vehicle is, not on the route's approach",
      InspectSegments, _leaf_changed(InspectSegments, _popup_where_it_is)),
     ("local_search_without_probe", "the local search's pattern without its probe leg along the lost line",

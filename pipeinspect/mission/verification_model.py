@@ -368,6 +368,9 @@ class MissionHarness:
         other leaves fly none."""
         flights: dict[type, Callable[..., list[str]]] = {InspectSegments: inspection_flights, SurveyRows: survey_flight,
                                                           ReturnToLastKnown: fix_flight}
+        if isinstance(leaf, InspectSegments):  # its passes, then its fix before the pass
+            return (_put_back(inspection_flights, leaf, self.ctx, self._store, self._ns)
+                    or _put_back(fix_flight, leaf, self.ctx, self._store, self._ns))
         flight = flights.get(type(leaf))
         return [] if flight is None else _put_back(flight, leaf, self.ctx, self._store, self._ns)
 
@@ -582,14 +585,15 @@ def _put_back(flight: Callable[..., list[str]], leaf: Any, ctx: MissionContext, 
 FIX_TOLERANCE = 0.1  # of the jump (+ 0.1 m): the fix's share of each stored position, as the distance says
 
 
-def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBackend, store: Any,
+def fix_flight(leaf: ReturnToLastKnown | InspectSegments, ctx: MissionContext, backend: ScriptedBackend, store: Any,
                ns: str) -> list[str]:
-    """Fly ``leaf`` through its GPS fix at the first end of a 200 m track: the vehicle, 18 m beside the last stored
-    position, surfaces at 1 m/s (2 s ticks, crabbing), and at its second tick at the surface the navigation estimate
-    jumps 2-6 m (the GPS fix; the reported velocity does not explain it), then the PopUp is done. The fix must move
-    each position stored since the previous fix by its share of that jump, in proportion to the distance travelled
-    since (the last nearly by all of it), keep it in a frame off by nothing (every reading agrees), and move the
-    frontier by all of the jump."""
+    """Fly ``leaf`` through its GPS fix at the end of a 200 m track (the return at the first end; the inspection
+    before its pass, its route planned from the track): the vehicle, 18 m beside the last stored position, surfaces
+    at 1 m/s (2 s ticks, crabbing), and at its second tick at the surface the navigation estimate jumps 2-6 m (the
+    GPS fix; the reported velocity does not explain it), then the PopUp is done. The fix must move each position
+    stored since the previous fix by its share of that jump, in proportion to the distance travelled since (the last
+    nearly by all of it), keep it in a frame off by nothing (every reading agrees), and move the frontier by all of
+    the jump; the inspection must then fly the route planned from the corrected positions."""
     p, rng = ctx.scenario.mission, random.Random(2)
     tracker = PipeTracker(p)
     t0 = backend.t
@@ -608,15 +612,18 @@ def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBa
     backend.state = state
     if leaf.status != py_trees.common.Status.INVALID:
         leaf.stop(py_trees.common.Status.INVALID)
+    inspecting = isinstance(leaf, InspectSegments)
+    if inspecting:
+        store[ns + keys.INSPECTION] = tracker.inspection_waypoints(p.inspection_spacing, (state.north, state.east))
     executed, up, done = len(backend.executed), 0, False
     for _ in range(60):
         store[ns + keys.NOW], store[ns + keys.VEHICLE], store[ns + keys.TRACKER] = backend.t, state.copy(), tracker
         store[ns + keys.MANEUVER_DONE_IN], store[ns + keys.MANEUVER_FAILED_IN] = done, False
         for _ in leaf.tick():
             pass
-        popups = [m for m in backend.executed[executed:] if m.kind == "popup"]
-        if done or leaf.status != py_trees.common.Status.RUNNING or (not popups and len(backend.executed) > executed):
-            break
+        kinds = [m.kind for m in backend.executed[executed:]]
+        if leaf.status != py_trees.common.Status.RUNNING or (kinds and kinds[-1] != "popup"):
+            break  # the fix over (or never begun): the leaf went on with its own maneuver
         backend.advance(dt)
         state.t, state.north, state.east = backend.t, state.north + vn * dt, state.east + ve * dt
         state.depth = max(state.depth - 1.0, 0.0)
@@ -630,6 +637,7 @@ def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBa
     if not any(m.kind == "popup" for m in backend.executed[executed:]):
         return ["flown to its first end with popup_at asking for a fix there, it commanded no PopUp, but it must fly "
                 "the fix"]
+    after = [m for m in backend.executed[executed:] if m.kind != "popup"]
     total = tracker._distance_at(backend.t)
     for q, (n, e, s) in zip(tracker.positions, before, strict=True):
         share = s / total
@@ -645,6 +653,18 @@ def fix_flight(leaf: ReturnToLastKnown, ctx: MissionContext, backend: ScriptedBa
     if tracker.frontier is None or math.dist(tracker.frontier, (n0 + 200.0 + jump[0], e0 + jump[1])) > 0.2:
         return [f"flown through its GPS fix {where}, it left the frontier at {tracker.frontier}, but it must move it "
                 "by the whole jump"]
+    if inspecting:
+        pts = [(q.north, q.east) for q in tracker.positions]
+        (an, ae), (bn, be) = pts[0], pts[-1]
+        run = 300.0 / math.hypot(bn - an, be - ae)  # … run on past both ends (a lead-in, an overshoot)
+        corrected = LineString([(an - run * (bn - an), ae - run * (be - ae)), *pts,
+                                (bn + run * (bn - an), be + run * (be - ae))])
+        paths = [m for m in after if m.kind == "follow_path"]
+        off = max((corrected.distance(Point(pt)) for pt in Situation(None, None, [], ctx.frame.ned).path(paths[0])[1:]),
+                  default=math.inf) if paths else math.inf
+        if off > FLIGHT_ON_PIPE:
+            return [f"flown through its GPS fix {where} before its pass, it then flew a route {off:.1f} m off the "
+                    "corrected positions, but it must plan its route again from them"]
     return []
 
 
