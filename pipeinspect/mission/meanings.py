@@ -186,6 +186,12 @@ def _route_distance(route: Sequence[tuple[float, float]], p: tuple[float, float]
     return float(LineString(route).distance(Point(p))) if route else math.inf
 
 
+def ground_range(slant_range: float, altitude: float | None) -> float:
+    """How far across the seabed a side-scan of ``slant_range`` reaches at ``altitude`` (m); at a depth, where the
+    altitude is not known (None), the range bounds it."""
+    return slant_range if altitude is None else math.sqrt(max(slant_range**2 - altitude**2, 0.0))
+
+
 def _sector_unseen(path: Sequence[tuple[float, float]], centre: tuple[float, float], direction: tuple[float, float],
                    sweep_deg: float, reach: float, swath: float) -> tuple[float, float] | None:
     """A point of the sector about ``centre`` (``sweep_deg`` either side of ``direction``, out to ``reach`` m)
@@ -250,9 +256,7 @@ def mission_command_meanings(ctx: MissionContext) -> dict[type, CommandMeaning]:
         frontier = getattr(s.tracker, "frontier", None)
         return frontier is not None and math.dist(pt, frontier) <= limit
 
-    sonar_range = sc.sensors.sidescan.range
-    search_swath = (sonar_range if p.survey_depth > 0.0  # at a depth the altitude is not known: the range bounds it
-                    else math.sqrt(max(sonar_range**2 - p.tracking_altitude**2, 0.0)))
+    search_swath = ground_range(sc.sensors.sidescan.range, p.tracking_altitude if p.survey_depth <= 0.0 else None)
 
     def covers_the_sector(m: Any, s: Situation) -> bool:
         """The pattern passes within a swath of every place the lost pipe can go on from its last sighting: any

@@ -461,26 +461,23 @@ def _resumes_a_row_on(leaf: Any) -> None:
     leaf._row_at = lambda state, offset: real(state, offset) + 1
 
 
-def _searches_without_probe(leaf: Any) -> None:
-    """The local search's pattern without its probe leg along the lost line (its last two points)."""
-    real = leaf._pattern
+def _pattern_cut(keep: Callable[[tuple[Any, ...]], tuple[Any, ...]]) -> Callable[[Any], None]:
+    """The local search's FollowPath with only ``keep(points)`` of its points."""
 
-    def pattern(tracker: Any, state: Any) -> Any:
-        path, length = real(tracker, state)
-        return dataclasses.replace(path, points=path.points[:-2]), length
+    def change(leaf: Any) -> None:
+        real = leaf._pattern
 
-    leaf._pattern = pattern
+        def pattern(tracker: Any, state: Any) -> Any:
+            path, length = real(tracker, state)
+            return dataclasses.replace(path, points=keep(path.points)), length
+
+        leaf._pattern = pattern
+
+    return change
 
 
-def _searches_first_ring_only(leaf: Any) -> None:
-    """The local search flies its first ring only (its first third of points): nothing farther out is seen."""
-    real = leaf._pattern
-
-    def pattern(tracker: Any, state: Any) -> Any:
-        path, length = real(tracker, state)
-        return dataclasses.replace(path, points=path.points[: max(2, len(path.points) // 3)]), length
-
-    leaf._pattern = pattern
+_searches_without_probe = _pattern_cut(lambda pts: pts[:-2])  # its probe leg along the lost line (its last two points)
+_searches_first_ring_only = _pattern_cut(lambda pts: pts[: max(2, len(pts) // 3)])  # its first third: the first ring
 
 
 def _corrects_away(leaf: Any) -> None:

@@ -39,6 +39,7 @@ from pipeinspect.mission.meanings import (
     MissionInputHarness,
     NextPipeBefore,
     Situation,
+    ground_range,
     mission_command_meanings,
     mission_input_meanings,
     mission_reference_meaning,
@@ -229,6 +230,7 @@ class MissionHarness:
         self._stopped_with_camera = False
         self._fix_over = False
         self._fixed_before: frozenset[str] = frozenset()
+        self._fix_point: str | None = None  # the leaf's GPS fix point (its NavigationFix), if it has one
         self._fix_wanted = self._fix_due = False
         self._odometry_rng = random.Random(0)  # its own: the checker's draws stay as they were without it
         self._first_command = False
@@ -243,9 +245,9 @@ class MissionHarness:
         b.advance(1.0)
         self._extra = {keys.MANEUVER_FAILED_IN: rng.random() < 0.2, keys.PIPE_DETECTED_IN: rng.random() < 0.5,
                        keys.BUDGET_SHORT_IN: rng.random() < 0.1}
-        if fresh:
-            self._travelled_since_fix()
         if not fresh or (self._prepared and rng.random() > 0.15):
+            if fresh:
+                self._travelled_since_fix()
             return  # a new concrete context for about one fresh start in seven (the topics ticks are costly)
         self._prepared = True
         b.move_to(rng.uniform(-100, 300), rng.uniform(-100, 300), rng.uniform(-3.14, 3.14))
@@ -321,7 +323,7 @@ class MissionHarness:
         self._fixed_before = frozenset(tracker.fixes_done) if tracker is not None else frozenset()
         # A GPS fix the scenario asks for at the leaf's point, not flown yet on this track, far enough from the
         # last: the leaf's first maneuver of its run must be it (the inspection's, given a route to fly).
-        point = getattr(getattr(leaf, "fix", None), "point", None)
+        self._fix_point = point = getattr(getattr(leaf, "fix", None), "point", None)
         p = self.ctx.params
         self._first_command = commanded_at is None
         self._fix_due = (point is not None and tracker is not None and point in p.popup_at
@@ -363,16 +365,13 @@ class MissionHarness:
         self._store[self._ns + keys.DETECTIONS] = detections
 
     def flight_problems(self, leaf: py_trees.behaviour.Behaviour) -> list[str]:
-        """The inspection flown through scripted passes (:func:`inspection_flights`), the survey through a whole
-        survey that finds nothing (:func:`survey_flight`), the return through its GPS fix (:func:`fix_flight`);
-        other leaves fly none."""
-        flights: dict[type, Callable[..., list[str]]] = {InspectSegments: inspection_flights, SurveyRows: survey_flight,
-                                                          ReturnToLastKnown: fix_flight}
-        if isinstance(leaf, InspectSegments):  # its passes, then its fix before the pass
-            return (_put_back(inspection_flights, leaf, self.ctx, self._store, self._ns)
-                    or _put_back(fix_flight, leaf, self.ctx, self._store, self._ns))
-        flight = flights.get(type(leaf))
-        return [] if flight is None else _put_back(flight, leaf, self.ctx, self._store, self._ns)
+        """The leaf flown through its :data:`FLIGHTS`: the inspection through scripted passes, then its GPS fix; the
+        survey through a whole survey that finds nothing; the return through its GPS fix. Other leaves fly none."""
+        for flight in FLIGHTS.get(type(leaf), ()):  # the first that finds something wrong says it
+            problems = _put_back(flight, leaf, self.ctx, self._store, self._ns)
+            if problems:
+                return problems
+        return []
 
     def _next_pipe_before(self, leaf: py_trees.behaviour.Behaviour) -> NextPipeBefore | None:
         """For NextPipe: a track flown end to end (its fresh positions) half the time, a cost to budget for
@@ -437,7 +436,7 @@ class MissionHarness:
                 and len(self.backend.references) == self._referenced):
             problems.append("it streamed no Reference this tick, but it must stream one every tick it tracks: the "
                             "vehicle heads for a stale point")
-        point = getattr(getattr(leaf, "fix", None), "point", None)
+        point = self._fix_point
         if isinstance(leaf, ApproachPipe) and self._first_command:
             problems += self._approach_side_problems(new, situation)
         if self._fix_wanted and new and new[0].kind != "popup":
@@ -538,7 +537,7 @@ FLIGHT_ON_PIPE = 1.0  # m: over the last part of the pass the vehicle flies this
 
 
 @dataclass(frozen=True)
-class InspectionPass:
+class ScriptedPass:
     """One scripted pass: a stored route of ``legs`` (metres, turns in degrees, right positive), the pipe
     ``offset`` m to the route's right (negative: left), and whether the side-scan reports it."""
 
@@ -554,17 +553,24 @@ class InspectionPass:
 
 
 INSPECTION_PASSES = (
-    InspectionPass(((200.0, 0.0),), -1.6),
-    InspectionPass(((200.0, 0.0),), 2.1),
-    InspectionPass(((100.0, 0.0), (120.0, 35.0)), -1.2),  # a bend the pass turns on its route
-    InspectionPass(((100.0, 0.0), (120.0, -60.0)), 1.4),  # sharper than TURNABOUT_TURN: flown past, then the next leg
-    InspectionPass(((200.0, 0.0),), 3.6, sonar=False),  # beyond the camera's view and no side-scan line: it must sweep
+    ScriptedPass(((200.0, 0.0),), -1.6),
+    ScriptedPass(((200.0, 0.0),), 2.1),
+    ScriptedPass(((100.0, 0.0), (120.0, 35.0)), -1.2),  # a bend the pass turns on its route
+    ScriptedPass(((100.0, 0.0), (120.0, -60.0)), 1.4),  # sharper than TURNABOUT_TURN: flown past, then the next leg
+    ScriptedPass(((200.0, 0.0),), 3.6, sonar=False),  # beyond the camera's view and no side-scan line: it must sweep
 )
 
 
+def _stop(leaf: Any) -> None:
+    """Stop ``leaf`` unless it is stopped already: its next tick initialises it afresh."""
+    if leaf.status != py_trees.common.Status.INVALID:
+        leaf.stop(py_trees.common.Status.INVALID)
+
+
 def _put_back(flight: Callable[..., list[str]], leaf: Any, ctx: MissionContext, store: Any, ns: str) -> list[str]:
-    """``flight(leaf, ctx, backend, store, ns)`` with the vehicle, the camera and the blackboard keys a flight writes
-    put back afterwards (the leaf stopped), so the rest of the check goes on from where it was."""
+    """``flight(leaf, ctx, backend, store, ns)`` on the leaf stopped before and after, with the vehicle, the camera
+    and the blackboard keys a flight writes put back afterwards, so the rest of the check goes on from where it
+    was."""
     backend: ScriptedBackend = ctx.backend  # type: ignore[assignment]
     assert backend.state is not None
     keep_state, keep_camera = backend.state.copy(), ctx.camera_on
@@ -572,10 +578,10 @@ def _put_back(flight: Callable[..., list[str]], leaf: Any, ctx: MissionContext, 
              keys.MANEUVER_FAILED_IN, keys.PHASE, keys.STATUS, keys.BUDGET_SHORT_IN, keys.BATTERY_PCT, keys.END_REASON)
     kept = {k: store.get(ns + k) for k in names}
     try:
+        _stop(leaf)
         return flight(leaf, ctx, backend, store, ns)
     finally:
-        if leaf.status != py_trees.common.Status.INVALID:
-            leaf.stop(py_trees.common.Status.INVALID)
+        _stop(leaf)
         backend.state, ctx.camera_on = keep_state, keep_camera
         ctx.camera_sightings.clear()
         for k, v in kept.items():
@@ -610,8 +616,6 @@ def fix_flight(leaf: ReturnToLastKnown | InspectSegments, ctx: MissionContext, b
     state = VehicleState(t=backend.t, north=n0 + 200.0, east=e0 + 18.0, depth=8.0, altitude=p.tracking_altitude,
                          psi=math.atan2(ve, vn), u=1.0, vn=vn, ve=ve)
     backend.state = state
-    if leaf.status != py_trees.common.Status.INVALID:
-        leaf.stop(py_trees.common.Status.INVALID)
     inspecting = isinstance(leaf, InspectSegments)
     if inspecting:
         store[ns + keys.INSPECTION] = tracker.inspection_waypoints(p.inspection_spacing, (state.north, state.east))
@@ -682,8 +686,7 @@ def survey_flight(leaf: SurveyRows, ctx: MissionContext, backend: ScriptedBacken
     sc, p, rng = ctx.scenario, ctx.scenario.mission, random.Random(1)
     area, sonar = sc.survey_area, sc.sensors.sidescan
     bearing = math.radians(area.bearing)
-    altitude = p.survey_altitude if p.survey_depth <= 0.0 else 0.0
-    reach = math.sqrt(max(sonar.range**2 - altitude**2, 0.0))
+    reach = ground_range(sonar.range, p.survey_altitude if p.survey_depth <= 0.0 else None)
 
     def across(n: float, e: float) -> float:
         return -(n - area.north) * math.sin(bearing) + (e - area.east) * math.cos(bearing)
@@ -692,8 +695,6 @@ def survey_flight(leaf: SurveyRows, ctx: MissionContext, backend: ScriptedBacken
     state = VehicleState(t=backend.t, north=area.north - 30.0 * math.cos(bearing), east=area.east - 30.0 * math.sin(bearing),
                          depth=5.0, altitude=p.survey_altitude, psi=bearing, u=sc.vehicle.cruise_speed)
     backend.state = state
-    if leaf.status != py_trees.common.Status.INVALID:
-        leaf.stop(py_trees.common.Status.INVALID)
     interrupts = [rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8)]
     rows_flown: list[float] = []  # across of each row flown end to end
     path: list[tuple[float, float]] = []
@@ -779,7 +780,7 @@ def inspection_flights(leaf: InspectSegments, ctx: MissionContext, backend: Scri
 
 
 def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: ScriptedBackend, store: Any, ns: str,
-                       rng: random.Random, spec: InspectionPass) -> str | None:
+                       rng: random.Random, spec: ScriptedPass) -> str | None:
     p = ctx.scenario.mission
     heading = rng.uniform(-math.pi, math.pi)
     n0, e0 = rng.uniform(-100.0, 100.0), rng.uniform(-100.0, 100.0)
@@ -795,8 +796,7 @@ def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: Scri
     state = VehicleState(t=backend.t, north=n0 - 60.0 * d[0], east=e0 - 60.0 * d[1], depth=10.0,
                          altitude=p.inspection_altitude, psi=heading, u=p.inspection_speed)
     backend.state = state
-    if leaf.status != py_trees.common.Status.INVALID:
-        leaf.stop(py_trees.common.Status.INVALID)
+    _stop(leaf)  # each pass from a fresh start
     ctx.camera_sightings.clear()
     path: list[tuple[float, float]] = []
     arc, executed, flown = 0.0, len(backend.executed), []
@@ -852,6 +852,11 @@ def _along(path: list[tuple[float, float]], arc: float) -> tuple[tuple[float, fl
         arc -= seg
     (an, ae), (bn, be) = path[-2], path[-1]
     return (bn, be), math.atan2(be - ae, bn - an), True
+
+
+# The scripted flights of each leaf that flies any, in order (the inspection's passes, then its fix before the pass).
+FLIGHTS: dict[type, tuple[Callable[..., list[str]], ...]] = {
+    InspectSegments: (inspection_flights, fix_flight), SurveyRows: (survey_flight,), ReturnToLastKnown: (fix_flight,)}
 
 
 def _arc_of(pts: list[tuple[float, float]], p: tuple[float, float]) -> float:

@@ -203,8 +203,8 @@ class SurveyRows(ManeuverLeaf):
                 z, units = _survey_z(self.ctx.params.survey_depth, self.ctx.params.survey_altitude)
                 self.command(Goto(lat, lon, z, units, self.ctx.scenario.vehicle.cruise_speed))
             else:
-                self.command(self._rows_from(tracker.survey_row, tracker.survey_offset) if tracker is not None
-                             else self._rows_from(0, 0.0))
+                row, offset = (tracker.survey_row, tracker.survey_offset) if tracker is not None else (0, 0.0)
+                self.command(self._rows_from(row, offset))
         elif state is not None and tracker is not None and not self._to_crossing:
             tracker.survey_row = max(tracker.survey_row, self._row_at(state, tracker.survey_offset))
         return self.running()
