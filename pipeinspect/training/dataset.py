@@ -42,6 +42,7 @@ from pipeinspect.perception.georef import SIDES, Side
 from pipeinspect.perception.tiles import make_tile
 from pipeinspect.sensors.sidescan import SOUND_SPEED, Ping, SideScanSonar
 from pipeinspect.training.display import DisplayChain, apply_display, draw_display
+from pipeinspect.training.distractors import FeatureTexture, LinearFeature, draw_linear_features
 from pipeinspect.training.labels import LabeledTile, coco_document, read_coco, read_yolo, yolo_lines
 from pipeinspect.training.netpbm import read_netpbm, write_pgm
 from pipeinspect.vehicle.state import VehicleState
@@ -74,6 +75,7 @@ class DatasetConfig:
     # the footprint's centre: a perpendicular crossing lasts a few pings and a near-parallel pipe a
     # few samples, and at 6–8 px a 2 px error already fails IoU 0.5 although the centre is on the pipe.
     min_box_side_px: float = 12.0
+    linear_features: float = 0.4  # P(a leg crosses trawl scars, furrows or sediment boundaries: hard negatives)
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,7 @@ class TrackParams:
     wobble: tuple[float, float, float, float]  # yaw amplitude (rad), yaw period (s), roll amp (rad), alt amp (m)
     display: DisplayChain | None = None
     window: int = 256
+    features: tuple[LinearFeature, ...] = ()
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -163,10 +166,13 @@ def draw_track(rng: np.random.Generator, cfg: DatasetConfig) -> TrackParams:
         "sensors": {"sidescan": sonar},
     })
     wobble = (math.radians(rng.uniform(0.0, 3.0)), float(rng.uniform(20.0, 60.0)),
-              math.radians(rng.uniform(0.0, 2.0)), float(rng.uniform(0.0, 0.5)))
+              math.radians(rng.uniform(0.0, 2.0)), float(rng.uniform(0.0, 1.0)))
     display = draw_display(rng)  # drawn either way: the same seed gives the same worlds with or without
+    # Their own generator: the rest of the leg is the same with or without them.
+    features = draw_linear_features(np.random.default_rng([texture_seed, 0x11AE]), heading, track_len,
+                                    math.sqrt(max(rmax**2 - altitude**2, 1.0)), cfg.linear_features)
     return TrackParams(scenario, texture_seed, altitude, speed, heading, wobble,
-                       display if cfg.display_chains else None, window)
+                       display if cfg.display_chains else None, window, features)
 
 
 def fly_track(params: TrackParams, n_pings: int, rng: np.random.Generator) -> tuple[World, list[Ping]]:
@@ -174,7 +180,9 @@ def fly_track(params: TrackParams, n_pings: int, rng: np.random.Generator) -> tu
     sc = params.scenario
     world = World(sc)
     spec: SideScan = sc.sensors.sidescan
-    sonar = SideScanSonar(world, spec, SeabedTexture(sc.seabed, params.texture_seed), rng)
+    texture = (FeatureTexture(sc.seabed, params.texture_seed, params.features) if params.features
+               else SeabedTexture(sc.seabed, params.texture_seed))
+    sonar = SideScanSonar(world, spec, texture, rng)
     rate = sonar.ping_rate
     yaw_a, yaw_p, roll_a, alt_a = params.wobble
     ph = rng.uniform(0.0, 2 * math.pi, 3)
@@ -353,6 +361,7 @@ def track_tiles(params: TrackParams, cfg: DatasetConfig, rng: np.random.Generato
             "altitude": altitude, "m_per_ping": params.speed / rate, "track": track_id,
             "first_ping": start, "texture_seed": params.texture_seed, "split": cfg.split,
             "display": None if params.display is None else params.display.mapping,
+            "linear_features": [f.kind for f in params.features],
         }
         layouts: list[tuple[str, tuple[Side, ...], bool]]
         if rng.random() < cfg.two_sided_fraction:
