@@ -3,7 +3,8 @@
 Per call (one ping), for each pipeline, the across-track line of the TRUE pose is
 intersected with the pipe polyline; a crossing is seen if the pipe is exposed there
 (burial < 1), within the swath (slant range of the pipe axis ≤ the range setting) and
-beyond the nadir gap (slant range > altitude). Its slant range (plus noise) is then
+beyond the nadir zone (slant range ≥ ``NADIR_ZONE`` × altitude: the first bottom return, where the
+mission drops a detector's boxes too, so an oracle sees no pipe a detector could not). Its slant range (plus noise) is then
 georeferenced from the ESTIMATED pose exactly as a detector box would be, so navigation
 drift moves oracle detections just as it moves real ones. Misses and false alarms are drawn
 from the given rates; everything random comes from ``rng``.
@@ -28,7 +29,7 @@ import numpy as np
 
 from pipeinspect.config.scenario import SideScan
 from pipeinspect.geo import LocalFrame
-from pipeinspect.perception.georef import Georeferencer, PipeDetection, Side
+from pipeinspect.perception.georef import NADIR_ZONE, Georeferencer, PipeDetection, Side
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.world import World
 
@@ -100,7 +101,7 @@ class OraclePerception:
                 continue
             zc = 0.5 * pipe.diameter * (1.0 - 2.0 * burial)  # axis height above the seabed
             slant = math.hypot(g, true_pose.altitude - zc)
-            if slant > rmax or slant <= true_pose.altitude:
+            if slant > rmax or slant < NADIR_ZONE * true_pose.altitude:
                 continue
             hit.add((k, side))
             det = self._detect(slant, side, est, 0.0, self._axis(k, along))
@@ -168,7 +169,7 @@ class OraclePerception:
                         continue
                     zc = 0.5 * pipe.diameter * (1.0 - 2.0 * burial)
                     slant = math.hypot(y0 + yd * sc, alt - zc)
-                    if slant > rmax or slant <= alt:
+                    if slant > rmax or slant < NADIR_ZONE * alt:
                         continue
                     det = self._detect(slant, side, est, x0 + xd * sc, math.atan2(de, dn) % math.pi)  # type: ignore[arg-type]
                     if det is not None:

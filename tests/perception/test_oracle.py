@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pipeinspect.config.scenario import Scenario
+from pipeinspect.perception.georef import NADIR_ZONE, in_nadir_zone
 from pipeinspect.perception.oracle import OraclePerception
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.world import World
@@ -57,6 +58,16 @@ def test_buried_out_of_swath_and_nadir_are_not_seen() -> None:
     assert o.observe(pose(east=-40.0), pose(east=-40.0), 1.0) == []  # 60 m ground range > 50 m range
     assert o.observe(pose(east=19.9), pose(east=19.9), 1.0) == []  # under the vehicle: nadir gap
     assert len(o.observe(pose(east=-25.0), pose(east=-25.0), 1.0)) == 1  # 45 m: inside the swath
+
+
+def test_the_oracle_is_blind_where_the_mission_drops_a_detectors_boxes() -> None:
+    # At 8 m altitude the first bottom return's zone (slant < 1.15 x altitude) reaches ~4.5 m to
+    # either side; a detection there would be rejected by the mission, so the oracle sees nothing.
+    edge = math.sqrt((NADIR_ZONE * 8.0) ** 2 - (8.0 - 0.25) ** 2)  # the axis is a radius above the seabed
+    o = oracle()
+    assert o.observe(pose(east=20.0 - (edge - 0.05)), pose(east=20.0 - (edge - 0.05)), 1.0) == []
+    (d,) = o.observe(pose(east=20.0 - (edge + 0.05)), pose(east=20.0 - (edge + 0.05)), 1.0)
+    assert not in_nadir_zone(d.slant_range, d.ground_range)
 
 
 def test_miss_and_false_alarm_rates() -> None:
