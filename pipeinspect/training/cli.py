@@ -140,8 +140,14 @@ def _eval(args: argparse.Namespace) -> int:
             return 2
         if (root / "annotations.json").is_file():
             from pipeinspect.training.dataset import read_dataset
+            from pipeinspect.training.labels import LabelError
+            from pipeinspect.training.netpbm import NetpbmError
 
-            tiles = read_dataset(root)
+            try:
+                tiles = read_dataset(root)
+            except (LabelError, NetpbmError) as err:
+                print(f"error: --data {root}: {err}", file=sys.stderr)
+                return 2
         else:
             from pipeinspect.training.subpipe import read_subpipe
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,13 +38,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from pipeinspect.config.errors import short_repr
 from pipeinspect.config.scenario import Scenario, SideScan
 from pipeinspect.perception.georef import SIDES, Side
 from pipeinspect.perception.tiles import make_tile
 from pipeinspect.sensors.sidescan import SOUND_SPEED, Ping, SideScanSonar
 from pipeinspect.training.display import DisplayChain, apply_display, draw_display
 from pipeinspect.training.distractors import FeatureTexture, LinearFeature, draw_linear_features
-from pipeinspect.training.labels import LabeledTile, coco_document, read_coco, read_yolo, yolo_lines
+from pipeinspect.training.labels import LabeledTile, LabelError, coco_document, read_coco, read_yolo, yolo_lines
 from pipeinspect.training.netpbm import read_netpbm, write_pgm
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.texture import SeabedTexture
@@ -414,16 +416,71 @@ def write_dataset(tiles: list[LabeledTile], root: Path) -> None:
     (root / "annotations.json").write_text(json.dumps(coco_document(tiles, names)))
 
 
+# the sonar metadata the evaluation computes with: key → (what it must be, the check)
+_SONAR_NUMBERS = {"range": "a positive number (m)", "samples_per_side": "a positive integer",
+                  "window_pings": "a positive integer", "m_per_ping": "a positive number (m)",
+                  "altitude": "a number >= 0 (m)"}
+_BOX_NUMBERS = ("box_theta", "box_crossing_deg", "box_burial", "box_ground_range", "box_rel_bearing")
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def check_sonar_meta(meta: Any, boxes: int, where: str) -> dict[str, Any]:
+    """An image's ``sonar`` metadata as the evaluation reads it, or a :class:`LabelError` naming ``where``,
+    the key and what it must be (the per-box lists must have one entry per label box)."""
+    if not isinstance(meta, dict):
+        raise LabelError(f"{where}: 'sonar' must be an object (range, samples_per_side, …), got {short_repr(meta)}")
+    for key, what in _SONAR_NUMBERS.items():
+        if key not in meta:
+            continue
+        v = meta[key]
+        ok = _finite(v) and (v >= 0 if key == "altitude" else v > 0)
+        if ok and "integer" in what:
+            ok = float(v).is_integer()
+        if not ok:
+            raise LabelError(f"{where}: sonar.{key} must be {what}, got {short_repr(v)}")
+    if "two_sided" in meta and not isinstance(meta["two_sided"], bool):
+        raise LabelError(f"{where}: sonar.two_sided must be true or false, got {short_repr(meta['two_sided'])}")
+    if "side" in meta and not isinstance(meta["side"], str):
+        raise LabelError(f"{where}: sonar.side must be a string (port, starboard, both), got {short_repr(meta['side'])}")
+    for key in BOX_KEYS:
+        if key not in meta:
+            continue
+        v = meta[key]
+        if not isinstance(v, list) or len(v) != boxes:
+            raise LabelError(f"{where}: sonar.{key} must be a list with one entry per label box ({boxes}), "
+                             f"got {short_repr(v)}")
+        if key in _BOX_NUMBERS and not all(_finite(x) for x in v):
+            raise LabelError(f"{where}: sonar.{key} must hold finite numbers, got {short_repr(v)}")
+        if key == "box_side" and not all(isinstance(x, str) for x in v):
+            raise LabelError(f"{where}: sonar.{key} must hold strings (port, starboard), got {short_repr(v)}")
+    return dict(meta)
+
+
 def read_dataset(root: Path) -> list[LabeledTile]:
-    """Read a folder written by :func:`write_dataset` (YOLO labels, sonar metadata from the COCO file)."""
+    """Read a folder written by :func:`write_dataset` (YOLO labels, sonar metadata from the COCO file).
+
+    Anything damaged (an unreadable image, a malformed label line, a COCO entry or its sonar metadata of
+    the wrong form, a file name outside the folder) raises :class:`LabelError` or
+    :class:`~pipeinspect.training.netpbm.NetpbmError`, naming the file and what was expected.
+    """
     coco_path = root / "annotations.json"
     if not coco_path.is_file():
         raise FileNotFoundError(f"{root}: no annotations.json (not a dataset written by pipeinspect)")
     entries = read_coco(coco_path)
+    if not entries:
+        raise LabelError(f"{coco_path}: lists no images")
+    inside = Path(os.path.realpath(root))
     tiles = []
     for fname, (entry, _) in sorted(entries.items()):
-        img = read_netpbm(root / fname)
+        path = root / fname
+        if Path(fname).is_absolute() or not Path(os.path.realpath(path)).is_relative_to(inside):
+            raise LabelError(f"{coco_path}: file_name {fname!r} must be a path inside the dataset folder")
+        img = read_netpbm(path)
         label = root / "labels" / (Path(fname).stem + ".txt")
         boxes = read_yolo(label, img.shape[1], img.shape[0]) if label.is_file() else np.zeros((0, 4))
-        tiles.append(LabeledTile(Path(fname).stem, img, boxes, dict(entry.get("sonar", {}))))
+        meta = check_sonar_meta(entry.get("sonar", {}), len(boxes), f"{coco_path}: image {fname!r}")
+        tiles.append(LabeledTile(Path(fname).stem, img, boxes, meta))
     return tiles

@@ -8,6 +8,7 @@ bbox = [x, y, w, h] in pixels), ``categories``.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +16,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from pipeinspect.config.errors import short_repr
 
 CATEGORY = {"id": 1, "name": "pipeline"}
 
@@ -117,21 +120,62 @@ def coco_document(tiles: Sequence[LabeledTile], file_names: Sequence[str]) -> di
     return {"images": images, "annotations": annotations, "categories": [CATEGORY]}
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
 def read_coco(path: Path) -> dict[str, tuple[dict[str, Any], NDArray[np.float64]]]:
-    """file_name → (image entry, boxes xyxy) for every image in a COCO file."""
+    """file_name → (image entry, boxes xyxy) for every image in a COCO file; :class:`LabelError` naming the
+    file and the entry for anything else (a missing key, a value of the wrong type, an id used twice)."""
     try:
         doc = json.loads(path.read_text())
-        images = {int(im["id"]): im for im in doc["images"]}
-        per: dict[int, list[list[float]]] = {i: [] for i in images}
-        for k, ann in enumerate(doc.get("annotations", [])):
-            x, y, w, h = (float(v) for v in ann["bbox"])
-            if ann["image_id"] not in per:
-                raise LabelError(f"{path}: annotations[{k}] refers to unknown image_id {ann['image_id']}")
-            per[int(ann["image_id"])].append([x, y, x + w, y + h])
-    except (KeyError, TypeError, ValueError, json.JSONDecodeError) as err:
-        if isinstance(err, LabelError):
-            raise
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise LabelError(f"{path}: not a COCO detection file ({type(err).__name__}: {err})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("images"), list):
+        raise LabelError(f"{path}: not a COCO detection file (expected a JSON object with an 'images' list, "
+                         f"got {short_repr(doc if not isinstance(doc, dict) else doc.get('images'))})")
+    images: dict[int, dict[str, Any]] = {}
+    names: set[str] = set()
+    for k, im in enumerate(doc["images"]):
+        where = f"{path}: images[{k}]"
+        if not isinstance(im, dict):
+            raise LabelError(f"{where}: expected an object with 'id' and 'file_name', got {short_repr(im)}")
+        iid, fname = im.get("id"), im.get("file_name")
+        if not _is_int(iid):
+            raise LabelError(f"{where}: 'id' must be an integer, got {short_repr(iid)}")
+        if not isinstance(fname, str) or not fname:
+            raise LabelError(f"{where}: 'file_name' must be a non-empty string, got {short_repr(fname)}")
+        if iid in images:
+            raise LabelError(f"{where}: id {iid} is used twice")
+        if fname in names:
+            raise LabelError(f"{where}: file_name {fname!r} is listed twice")
+        for key in ("width", "height"):
+            v = im.get(key)
+            if v is not None and not (_is_int(v) and v > 0):
+                raise LabelError(f"{where}: '{key}' must be a positive integer (pixels), got {short_repr(v)}")
+        images[iid] = im
+        names.add(fname)
+    anns = doc.get("annotations", [])
+    if not isinstance(anns, list):
+        raise LabelError(f"{path}: 'annotations' must be a list, got {short_repr(anns)}")
+    per: dict[int, list[list[float]]] = {i: [] for i in images}
+    for k, ann in enumerate(anns):
+        where = f"{path}: annotations[{k}]"
+        if not isinstance(ann, dict):
+            raise LabelError(f"{where}: expected an object with 'image_id' and 'bbox', got {short_repr(ann)}")
+        bbox, iid = ann.get("bbox"), ann.get("image_id")
+        if not isinstance(bbox, list) or len(bbox) != 4 or not all(_is_number(v) for v in bbox):
+            raise LabelError(f"{where}: 'bbox' must be [x, y, w, h], 4 finite numbers, got {short_repr(bbox)}")
+        x, y, w, h = (float(v) for v in bbox)
+        if w < 0 or h < 0:
+            raise LabelError(f"{where}: 'bbox' [x, y, w, h] must have w, h >= 0, got {short_repr(bbox)}")
+        if not _is_int(iid) or iid not in per:
+            raise LabelError(f"{where} refers to unknown image_id {short_repr(iid)}")
+        per[iid].append([x, y, x + w, y + h])
     return {
         str(im["file_name"]): (im, np.asarray(per[i], dtype=float).reshape(-1, 4)) for i, im in images.items()
     }

@@ -37,10 +37,17 @@ def read_netpbm(path: str | Path) -> NDArray[np.uint8]:
                 a = np.asarray(im, dtype=np.float64)
                 return np.clip(np.rint(a * (255.0 / 65535.0)), 0, 255).astype(np.uint8)
             raise NetpbmError(f"{path}: netpbm image of mode {im.mode!r}, expected a grey or bit image")
+    except Image.DecompressionBombError as err:
+        raise NetpbmError(f"{path}: {too_large(err)}") from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as err:
         if isinstance(err, NetpbmError):
             raise
         raise NetpbmError(f"{path}: not a readable netpbm image: {err}") from None
+
+
+def too_large(err: Exception) -> str:
+    """Pillow's refusal of a header that claims more pixels than any image it will decode."""
+    return f"the header claims too many pixels to decode ({err}); expected at most {Image.MAX_IMAGE_PIXELS} pixels"
 
 
 def write_pgm(path: str | Path, img: NDArray[np.uint8]) -> None:

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from pipeinspect.training.labels import LabeledTile, LabelError, read_coco, read_yolo_clipped
-from pipeinspect.training.netpbm import NetpbmError, read_netpbm
+from pipeinspect.training.netpbm import NetpbmError, read_netpbm, too_large
 
 Band = Literal["HF", "LF"]
 LabelSource = Literal["auto", "yolo", "coco"]
@@ -212,6 +212,8 @@ def _header(path: Path) -> tuple[int, int]:
     try:
         with Image.open(path) as im:
             w, h = im.size
+    except Image.DecompressionBombError as err:
+        raise NetpbmError(f"{path}: {too_large(err)}") from None
     except (OSError, ValueError, SyntaxError) as err:
         raise NetpbmError(f"{path}: not a readable netpbm image: {err}") from None
     if w < 2 or h < 1:

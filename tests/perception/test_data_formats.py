@@ -230,3 +230,81 @@ def test_average_precision_known_answer() -> None:
 def test_nms_keeps_the_best_of_overlapping_boxes() -> None:
     boxes = np.array([[0, 0, 10, 10], [1, 0, 11, 10], [20, 0, 30, 10]], float)
     assert nms(boxes, np.array([0.5, 0.9, 0.7]), 0.5).tolist() == [1, 2]
+
+
+def make_dataset(root: Path) -> None:
+    """A pipeinspect dataset of two 32×32 tiles, one box with its sonar metadata, as write_dataset writes it."""
+    from pipeinspect.training.dataset import write_dataset
+    from pipeinspect.training.labels import LabeledTile
+
+    sonar = {"range": 50.0, "samples_per_side": 500, "window_pings": 256, "altitude": 5.0, "m_per_ping": 0.15,
+             "side": "port", "two_sided": False}
+    boxed = sonar | {"box_theta": [0.1], "box_crossing_deg": [30.0], "box_burial": [0.0],
+                     "box_ground_range": [20.0], "box_rel_bearing": [0.5], "box_side": ["port"]}
+    empty = sonar | {k: [] for k in ("box_theta", "box_crossing_deg", "box_burial", "box_ground_range",
+                                     "box_rel_bearing", "box_side")}
+    img = np.full((32, 32), 40, np.uint8)
+    write_dataset([LabeledTile("a", img, np.array([[4.0, 4.0, 20.0, 12.0]]), boxed),
+                   LabeledTile("b", img, np.zeros((0, 4)), empty)], root)
+
+
+def _coco_with(root: Path, edit: object) -> None:
+    doc = json.loads((root / "annotations.json").read_text())
+    edit(doc)  # type: ignore[operator]
+    (root / "annotations.json").write_text(json.dumps(doc))
+
+
+@pytest.mark.parametrize("name, damage, expected", [
+    ("truncated image", lambda d: (d / "images/a.pgm").write_bytes(b"P5\n32 32\n255\nab"), r"a\.pgm: not a readable netpbm"),
+    ("image bomb", lambda d: (d / "images/a.pgm").write_bytes(b"P5\n100000 100000\n255\n"), r"a\.pgm: the header claims too many pixels"),
+    ("label NaN", lambda d: (d / "labels/a.txt").write_text("0 nan 0.5 0.1 0.1\n"), r"a\.txt:1: values must be normalised"),
+    ("not JSON", lambda d: (d / "annotations.json").write_text("{"), r"annotations\.json: not a COCO detection file"),
+    ("a list", lambda d: (d / "annotations.json").write_text("[]"), r"expected a JSON object with an 'images' list"),
+    ("no file_name", lambda d: _coco_with(d, lambda c: c["images"][0].pop("file_name")), r"images\[0\]: 'file_name' must be"),
+    ("id a word", lambda d: _coco_with(d, lambda c: c["images"][0].update(id="abc")), r"images\[0\]: 'id' must be an integer"),
+    ("duplicate ids", lambda d: _coco_with(d, lambda c: c["images"][1].update(id=1)), r"images\[1\]: id 1 is used twice"),
+    ("duplicate file", lambda d: _coco_with(d, lambda c: c["images"][1].update(file_name="images/a.pgm")), "listed twice"),
+    ("bbox 3 long", lambda d: _coco_with(d, lambda c: c["annotations"][0].update(bbox=[1, 2, 3])), r"'bbox' must be \[x, y, w, h\]"),
+    ("outside", lambda d: _coco_with(d, lambda c: c["images"][0].update(file_name="../../etc/hostname")), "inside the dataset folder"),
+    ("sonar a list", lambda d: _coco_with(d, lambda c: c["images"][0].update(sonar=[1, 2])), "'sonar' must be an object"),
+    ("sonar range a word", lambda d: _coco_with(d, lambda c: c["images"][0]["sonar"].update(range="far")), "sonar.range must be a positive"),
+    ("samples 0", lambda d: _coco_with(d, lambda c: c["images"][0]["sonar"].update(samples_per_side=0)), "sonar.samples_per_side"),
+    ("box list too short", lambda d: (d / "labels/a.txt").write_text("0 0.5 0.5 0.1 0.1\n0 0.2 0.2 0.1 0.1\n"),
+     r"sonar\.box_theta must be a list with one entry per label box \(2\)"),
+    ("box value a word", lambda d: _coco_with(d, lambda c: c["images"][0]["sonar"].update(box_crossing_deg=["steep"])),
+     "sonar.box_crossing_deg must hold finite numbers"),
+])
+def test_a_damaged_dataset_is_one_error_line_naming_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, damage: object, expected: str,
+) -> None:
+    make_dataset(tmp_path)
+    damage(tmp_path)  # type: ignore[operator]
+    assert main(["detector", "eval", "--data", str(tmp_path), "--json"]) == 2, name
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: --data {tmp_path}: ") and re.search(expected, err[0]), err
+
+
+def test_a_header_claiming_too_many_pixels_is_refused_before_decoding(tmp_path: Path) -> None:
+    bomb = tmp_path / "bomb.pbm"
+    bomb.write_bytes(b"P5\n20000 20000\n255\n" + bytes(100))
+    with pytest.raises(NetpbmError, match="bomb.pbm: the header claims too many pixels"):
+        read_netpbm(bomb)
+    make_subpipe(tmp_path / "sp")
+    (tmp_path / "sp/DATA/Chunk0/SSS_HF_images/Image/1001.pbm").write_bytes(bomb.read_bytes())
+    with pytest.raises(SubPipeError, match="1001.pbm: the header claims too many pixels"):
+        read_subpipe(tmp_path / "sp")
+
+
+@pytest.mark.parametrize("entry, expected", [
+    ({"width": "wide"}, "'width' must be a positive integer"), ({"height": float("nan")}, "'height' must be a positive integer"),
+    ({"file_name": None}, "'file_name' must be a non-empty string"),
+])
+def test_subpipe_coco_entries_of_the_wrong_type_are_loader_problems(tmp_path: Path, entry: dict[str, object],
+                                                                    expected: str) -> None:
+    make_subpipe(tmp_path)
+    path = tmp_path / "DATA/Chunk1/SSS_LF_images/COCO_Annotation/coco_format.json"
+    doc = json.loads(path.read_text())
+    doc["images"][0].update(entry)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(SubPipeError, match=re.escape(expected)):
+        read_subpipe(tmp_path)
