@@ -48,6 +48,11 @@ SCALE16 = 65535.0
 SOUND_SPEED = 1500.0
 KNOTS = 1.0 / 0.514444
 NAV_KEEP = 4096  # poses kept for interpolation (~200 s at 20 steps/s)
+MAX_SLANT = 20_000.0  # m: no side-scan sonar reaches further
+MAX_DEPTH = 12_000.0  # m: deeper than any ocean
+MAX_WEIGHT = 32  # |channel Weight| read: samples are scaled by 2^-Weight
+NAV_FIELDS = ("SensorHeading", "ShipGyro", "SensorDepth", "SensorPrimaryAltitude", "SensorAuxAltitude",
+              "SensorPitch", "SensorRoll")  # a ping's navigation besides its position: finite where given
 
 
 class XtfError(ValueError):
@@ -337,18 +342,38 @@ def read_xtf(path: str | Path) -> XtfFile:
         if len(ping.data) <= max(ip, is_):
             raise XtfError(f"{path}: ping {k} has {len(ping.data)} channels, the header names {int(fh.NumberOfSonarChannels)}")
         ch_p, ch_s = ping.ping_chan_headers[ip], ping.ping_chan_headers[is_]
-        port = np.asarray(ping.data[ip], dtype=np.float64) * 2.0 ** -int(ch_p.Weight)
-        stbd = np.asarray(ping.data[is_], dtype=np.float64) * 2.0 ** -int(ch_s.Weight)
+        weights = (int(ch_p.Weight), int(ch_s.Weight))
+        if not all(-MAX_WEIGHT <= w <= MAX_WEIGHT for w in weights):
+            raise XtfError(f"{path}: ping {k}: channel Weight {weights}; expected a sample scale exponent within "
+                           f"±{MAX_WEIGHT} (samples are × 2^-Weight)")
+        port = np.asarray(ping.data[ip], dtype=np.float64) * 2.0 ** -weights[0]
+        stbd = np.asarray(ping.data[is_], dtype=np.float64) * 2.0 ** -weights[1]
         if port.size != stbd.size or port.size == 0:
+            short = port.size != int(ch_p.NumSamples) or stbd.size != int(ch_s.NumSamples)
+            if k == len(pings) - 1 and rows and short:
+                # the last packet cut short (a recording killed mid-write): keep the complete pings
+                truncated = truncated or f"read stopped after ping {k}: its data is incomplete"
+                break
             raise XtfError(f"{path}: ping {k}: port has {port.size} samples, starboard {stbd.size}; need equal, > 0")
         lat, lon = float(ping.SensorYcoordinate), float(ping.SensorXcoordinate)
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0) or (lat == 0.0 and lon == 0.0):
             raise XtfError(f"{path}: ping {k}: sensor position lat {lat}, lon {lon} is not a lat/lon position")
+        for name in NAV_FIELDS:
+            if not math.isfinite(float(getattr(ping, name))):
+                raise XtfError(f"{path}: ping {k}: {name} is {float(getattr(ping, name))}; expected a finite number")
+        if not abs(float(ping.SensorDepth)) <= MAX_DEPTH:
+            raise XtfError(f"{path}: ping {k}: SensorDepth {float(ping.SensorDepth)} m; expected within ±{MAX_DEPTH:g} m")
         slant = float(ch_s.SlantRange or ch_p.SlantRange)
-        if not slant > 0.0:
-            raise XtfError(f"{path}: ping {k}: slant range {slant} m; the channel headers must give the range")
-        t = (ping.get_time() - np.datetime64(XTF_EPOCH.replace(tzinfo=None))) / np.timedelta64(1, "s")
+        if not 0.0 < slant <= MAX_SLANT:
+            raise XtfError(f"{path}: ping {k}: slant range {slant} m; the channel headers must give the range "
+                           f"(> 0, at most {MAX_SLANT:g} m)")
+        try:
+            t = (ping.get_time() - np.datetime64(XTF_EPOCH.replace(tzinfo=None))) / np.timedelta64(1, "s")
+        except (ValueError, OverflowError) as err:
+            raise XtfError(f"{path}: ping {k}: time stamp {int(ping.Year)}-{int(ping.Month)}-{int(ping.Day)} "
+                           f"{int(ping.Hour)}:{int(ping.Minute)}:{int(ping.Second)} is not a date ({err})") from None
         rows.append((float(t), port[::-1], stbd, slant, ping))  # port stored far → near
+    out.truncated = truncated
     rows.sort(key=lambda r: r[0])  # pyxtf's own convention too: pings by time
     out.pings = len(rows)
     bps = min(max(int(fh.ChanInfo[ip].BytesPerSample), 1), 2)

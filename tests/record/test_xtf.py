@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import struct
 from pathlib import Path
 
@@ -160,3 +161,42 @@ def test_bad_xtf_input_is_one_error_line(tmp_path: Path, capsys: pytest.CaptureF
         assert main(["detector", "run", str(path), "--out", str(tmp_path / "out")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: ") and name in err[0], (name, err)
+
+
+def _set_every_ping(data: bytes, offset: int, fmt: str, value: object, pings: int = 40) -> bytes:
+    b = bytearray(data)
+    size = 256 + 2 * (64 + 2 * N)
+    for k in range(pings):
+        struct.pack_into(fmt, b, 1024 + k * size + offset, value)
+    return bytes(b)
+
+
+@pytest.mark.parametrize("field, offset, fmt, value, expected", [
+    ("Weight", 256 + pyxtf.XTFPingChanHeader.Weight.offset, "<h", -2000, "channel Weight"),
+    ("Month", pyxtf.XTFPingHeader.Month.offset, "<B", 13, "is not a date"),
+    ("Year", pyxtf.XTFPingHeader.Year.offset, "<H", 0, "is not a date"),
+    ("SensorHeading", pyxtf.XTFPingHeader.SensorHeading.offset, "<f", float("nan"), "SensorHeading is nan"),
+    ("SensorPrimaryAltitude", pyxtf.XTFPingHeader.SensorPrimaryAltitude.offset, "<f", float("inf"),
+     "SensorPrimaryAltitude is inf"),
+    ("SensorDepth", pyxtf.XTFPingHeader.SensorDepth.offset, "<f", -1e30, "SensorDepth"),
+    ("SlantRange", 256 + 64 + 2 * N + pyxtf.XTFPingChanHeader.SlantRange.offset, "<f", float("inf"), "slant range inf"),
+])
+def test_nonsense_ping_fields_are_one_error_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], field: str,
+                                                 offset: int, fmt: str, value: object, expected: str) -> None:
+    record(tmp_path)
+    path = tmp_path / f"{field}.xtf"
+    path.write_bytes(_set_every_ping((tmp_path / "sidescan.xtf").read_bytes(), offset, fmt, value))
+    with pytest.raises(XtfError, match=re.escape(expected)):
+        read_xtf(path)
+    assert main(["detector", "run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and path.name in err[0] and "ping 0" in err[0], err
+
+
+def test_a_file_cut_inside_the_last_ping_keeps_the_complete_ones(tmp_path: Path) -> None:
+    record(tmp_path)
+    path = tmp_path / "sidescan.xtf"
+    size = 256 + 2 * (64 + 2 * N)
+    path.write_bytes(path.read_bytes()[: 1024 + 10 * size + 256 + 64 + 2 * N + 64 + 6])  # into the starboard samples
+    f = read_xtf(path)
+    assert f.pings == 10 and "after ping 10" in f.truncated
