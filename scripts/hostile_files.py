@@ -666,12 +666,14 @@ def model_section(tmp: Path, rng: random.Random) -> Section:
     files["missing"] = tmp / "nope.onnx"
     files.update(onnx_models(tmp))
     scenario = tmp / "near.yaml"
+    files["the shipped model"] = default_model_path()
     for name, path in files.items():
-        sec.add(f"eval --model {name}", ["detector", "eval", "--data", str(ds), "--model", str(path), "--json"])
-        sec.add(f"run FILE --model {name}", ["detector", "run", str(xtf), "--model", str(path), "--out", str(tmp / "mout")])
+        ok = name == "the shipped model"
+        sec.add(f"eval --model {name}", ["detector", "eval", "--data", str(ds), "--model", str(path), "--json"], ok)
+        sec.add(f"run FILE --model {name}", ["detector", "run", str(xtf), "--model", str(path), "--out", str(tmp / "mout")], ok)
         sec.add(f"run --perception detector --model {name}",
                 ["run", str(scenario), "--perception", "detector", "--model", str(path), "--max-time", "20",
-                 "--no-images", "--quiet", "--out", str(tmp / f"mrun_{len(sec.cases)}")])
+                 "--no-images", "--quiet", "--out", str(tmp / f"mrun_{len(sec.cases)}")], ok)
     for name in ("garbage", "3-channel input", "no reg output", "a folder"):
         sec.add(f"eval --yolox --model {name}", ["detector", "eval", "--data", str(ds), "--yolox", "--model", str(files[name]),
                                                  "--input-size", "256", "256", "--json"])

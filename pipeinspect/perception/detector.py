@@ -33,6 +33,7 @@ from pipeinspect.perception.tiles import area_resize, normalise_tile
 FORMAT = "pipeinspect-centernet-v1"
 FORMAT_V2 = "pipeinspect-centernet-v2"
 INPUT_NORM = "median-p95"
+MAX_INPUT = 8192  # pixels: the largest model input side accepted from a model's metadata
 
 
 def default_model_path() -> Path:
@@ -79,9 +80,14 @@ def check_model(path: str | Path, flag: str = "--model") -> Path:
     except ValueError as err:
         raise ConfigError(f"{flag} {err}") from None
     except Exception as err:  # noqa: BLE001 - onnxruntime's own errors (not ONNX, truncated, unknown ops)
-        raise ConfigError(f"{flag} {p}: not a loadable ONNX model ({type(err).__name__}: "
-                          f"{str(err).splitlines()[0] if str(err) else 'no detail'})") from None
+        raise ConfigError(f"{flag} {p}: not a loadable ONNX model ({type(err).__name__}: {first_line(err)})") from None
     return p
+
+
+def first_line(err: BaseException) -> str:
+    """The first non-empty line of an error (onnxruntime's run over several)."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    return lines[0] if lines else "no detail"
 
 
 def chosen_model(path: str | Path | None, perception: str, needs: str) -> Path | None:
@@ -134,8 +140,21 @@ def read_info(session: ort.InferenceSession, path: Path) -> ModelInfo:
     norm = meta.get("input_norm")
     if norm not in (None, INPUT_NORM):
         raise ValueError(f"{path}: unknown input normalisation {norm!r} (expected {INPUT_NORM!r})")
-    size = json.loads(meta["input_size"])
+    for key in ("input_size", "stride"):
+        if key not in meta:
+            raise ValueError(f"{path}: metadata has no {key!r} (a pipeinspect detector export names it)")
+    try:
+        size = json.loads(meta["input_size"])
+        stride = int(meta["stride"])
+    except ValueError:
+        raise ValueError(f"{path}: metadata input_size must be [H, W] and stride an integer, got "
+                         f"{meta['input_size']!r} and {meta['stride']!r}") from None
+    if (not isinstance(size, list) or len(size) != 2 or not all(isinstance(v, int) and 8 <= v <= MAX_INPUT for v in size)
+            or not 1 <= stride <= min(size)):
+        raise ValueError(f"{path}: metadata input_size must be [H, W] with 8 <= H, W <= {MAX_INPUT} and stride an "
+                         f"integer in [1, min(H, W)], got {meta['input_size']!r} and {meta['stride']!r}")
     outputs = {o.name for o in session.get_outputs()}
+    _check_graph(session, path, (size[0], size[1]), stride)
     thr = meta.get("score_threshold")
     try:
         threshold = None if thr is None else float(thr)
@@ -143,7 +162,34 @@ def read_info(session: ort.InferenceSession, path: Path) -> ModelInfo:
         raise ValueError(f"{path}: metadata score_threshold must be a number, got {thr!r}") from None
     if threshold is not None and not 0.0 < threshold <= 1.0:
         raise ValueError(f"{path}: metadata score_threshold must lie in (0, 1], got {threshold}")
-    return ModelInfo((int(size[0]), int(size[1])), int(meta["stride"]), norm, "orient" in outputs, threshold)
+    return ModelInfo((int(size[0]), int(size[1])), stride, norm, "orient" in outputs, threshold)
+
+
+def _check_graph(session: ort.InferenceSession, path: Path, size: tuple[int, int], stride: int) -> None:
+    """The graph's input and outputs are those of the detector its metadata claims (where the graph fixes them)."""
+    inputs = session.get_inputs()
+    if [i.name for i in inputs] != ["tile"]:
+        raise ValueError(f"{path}: the graph's inputs are {[i.name for i in inputs]}; a pipeinspect detector takes "
+                         "one input 'tile' [B, 1, H, W]")
+
+    def fits(shape: list[object], want: list[int | None]) -> bool:
+        return len(shape) == len(want) and all(w is None or not isinstance(d, int) or d == w
+                                               for d, w in zip(shape, want, strict=True))
+
+    h, w = size
+    if not fits(list(inputs[0].shape), [None, 1, h, w]):
+        raise ValueError(f"{path}: input 'tile' has shape {inputs[0].shape}; expected [B, 1, {h}, {w}] "
+                         "(the metadata's input_size)")
+    shapes = {o.name: list(o.shape) for o in session.get_outputs()}
+    channels = {"heat": 1, "peak": 1, "reg": 4, "orient": 2}
+    missing = [name for name in ("heat", "peak", "reg") if name not in shapes]
+    if missing:
+        raise ValueError(f"{path}: the graph has no output {', '.join(missing)} (outputs: {sorted(shapes)}); "
+                         "a pipeinspect detector gives heat, peak, reg [B, C, H/stride, W/stride]")
+    for name, c in channels.items():
+        if name in shapes and not fits(shapes[name], [None, c, h // stride, w // stride]):
+            raise ValueError(f"{path}: output {name!r} has shape {shapes[name]}; expected "
+                             f"[B, {c}, {h // stride}, {w // stride}] (input_size / stride)")
 
 
 class OnnxDetector:

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeinspect.perception.boxes import Box, nms, to_boxes
-from pipeinspect.perception.detector import check_tile, make_session
+from pipeinspect.perception.detector import check_tile, first_line, make_session
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +137,10 @@ class YoloxDetector:
         strides = tuple(int(s) for s in strides)
         if not strides or any(s < 1 for s in strides) or list(strides) != sorted(set(strides)):
             raise ValueError(f"strides must be increasing positive integers such as 8,16,32 (or 8,16,32,64), got {strides}")
-        self.session = make_session(self.path, threads)
+        try:
+            self.session = make_session(self.path, threads)
+        except Exception as err:  # noqa: BLE001 - onnxruntime's own errors (not ONNX, truncated), a missing file
+            raise ValueError(f"not a loadable ONNX model ({type(err).__name__}: {first_line(err)})") from None
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
         shape = list(inp.shape)

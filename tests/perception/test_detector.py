@@ -126,3 +126,59 @@ def test_cli_eval_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> No
     assert list(out["bins"]["crossing_deg"]) == ["0-15", "15-45", "45-75", "75-90"]
     assert json.loads((tmp_path / "ev" / "eval.json").read_text()) == out
     assert (tmp_path / "ev" / "ap_by_bin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _graph(path: Path, in_name: str, in_shape: list[object], outs: dict[str, list[object]], meta: dict[str, str]) -> Path:
+    """An ONNX graph of Identity nodes: it loads, but is the detector its metadata claims only where shapes agree."""
+    onnx = pytest.importorskip("onnx")
+    from onnx import TensorProto, helper
+
+    graph = helper.make_graph([helper.make_node("Identity", [in_name], [o]) for o in outs], "fake",
+                              [helper.make_tensor_value_info(in_name, TensorProto.FLOAT, in_shape)],
+                              [helper.make_tensor_value_info(o, TensorProto.FLOAT, s) for o, s in outs.items()])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    for k, v in meta.items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = k, v
+    onnx.save(model, str(path))
+    return path
+
+
+META = {"format": "pipeinspect-centernet-v1", "input_size": "[256, 256]", "stride": "8"}
+FULL = ["B", 1, 256, 256]
+
+
+@pytest.mark.parametrize("name, in_name, in_shape, outs, meta, expected", [
+    ("3 channels", "tile", ["B", 3, 256, 256], {"heat": FULL, "peak": FULL, "reg": FULL}, META, "input 'tile' has shape"),
+    ("named x", "x", FULL, {"heat": FULL, "peak": FULL, "reg": FULL}, META, "the graph's inputs are ['x']"),
+    ("no reg", "tile", FULL, {"heat": FULL, "peak": FULL}, META, "the graph has no output reg"),
+    ("outputs at the input's size", "tile", FULL, {"heat": FULL, "peak": FULL, "reg": FULL}, META,
+     "output 'heat' has shape"),
+    ("input_size [0, 0]", "tile", FULL, {"heat": FULL, "peak": FULL, "reg": FULL}, META | {"input_size": "[0, 0]"},
+     "metadata input_size must be [H, W]"),
+    ("stride 0", "tile", FULL, {"heat": FULL, "peak": FULL, "reg": FULL}, META | {"stride": "0"}, "stride an integer in"),
+    ("no stride", "tile", FULL, {"heat": FULL, "peak": FULL, "reg": FULL}, {k: v for k, v in META.items() if k != "stride"},
+     "metadata has no 'stride'"),
+])
+def test_a_model_that_is_not_the_detector_its_metadata_claims_is_refused_up_front(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, in_name: str, in_shape: list[object],
+    outs: dict[str, list[object]], meta: dict[str, str], expected: str,
+) -> None:
+    path = _graph(tmp_path / "fake.onnx", in_name, in_shape, outs, meta)
+    for argv in (["detector", "eval", "--tiles", "1", "--model", str(path)],
+                 ["detector", "run", str(tmp_path / "none.xtf"), "--model", str(path), "--out", str(tmp_path / "o")],
+                 ["run", "default", "--model", str(path), "--out", str(tmp_path / "r"), "--max-time", "1"]):
+        assert main(argv) == 2, (name, argv)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"error: --model {path}: ") and expected in err[0], err
+    assert not (tmp_path / "r").exists()
+
+
+def test_yolox_model_that_does_not_load_is_one_error_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"not a model")
+    for path in (junk, tmp_path):
+        assert main(["detector", "eval", "--tiles", "1", "--yolox", "--model", str(path), "--input-size", "64", "64"]) == 2
+        err = [x for x in capsys.readouterr().err.splitlines() if x.strip() and not x.startswith("generating")]
+        assert len(err) == 1 and err[0].startswith(f"error: --model {path} (YOLOX): not a loadable ONNX model"), err
