@@ -24,7 +24,7 @@ from typing import Any
 import yaml
 
 from pipeinspect.campaign.engines import make_engine
-from pipeinspect.campaign.results import ResultsWriter
+from pipeinspect.campaign.results import ResultsWriter, read_state
 from pipeinspect.campaign.worker import RunTask
 from pipeinspect.config import flags
 from pipeinspect.config.loader import ConfigError, load_scenario
@@ -200,7 +200,7 @@ class Evaluation:
                 "seeds": self.opts.seeds, "max_time": self.opts.max_time, **self._model_key(),
                 "tasks": [{"index": k.index, "scenario": k.stem, "plan": k.plan, "seed": k.seed} for k in self.keys]}
         if path.exists():
-            old = json.loads(path.read_text())
+            old = read_state(path, "evaluation")
             if old.get("digest") != meta["digest"]:
                 raise ConfigError(f"{self.out}: holds another evaluation (other scenarios or options); "
                                   "to resume, run the same command; otherwise use a new --out")

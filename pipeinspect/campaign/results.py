@@ -85,23 +85,45 @@ def flatten(row: dict[str, Any]) -> dict[str, Any]:
     return flat
 
 
+def read_state(path: Path, what: str) -> dict[str, Any]:
+    """A folder's state file (``campaign.json``, ``evaluation.json``) as its JSON object; a damaged one is a
+    :class:`ConfigError` naming it (the folder cannot be resumed: use a new --out, or remove the file)."""
+    from pipeinspect.config.errors import ConfigError
+
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as err:
+        raise ConfigError(f"{path}: not a readable {what} state file ({type(err).__name__}: {err}); this folder "
+                          f"cannot be resumed: use a new --out, or remove {path.name} to start it afresh") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: not a {what} state file (a JSON object), got a {type(data).__name__}; this folder "
+                          f"cannot be resumed: use a new --out, or remove {path.name} to start it afresh")
+    return data
+
+
 def read_results(path: Path) -> list[dict[str, Any]]:
     """Every complete row (a row torn by a kill mid-write is dropped: that run is simply re-run)."""
     if not path.exists():
         return []
     rows: list[dict[str, Any]] = []
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header != NAMES:
-            return rows if header is None else _foreign(path, header)
-        for cells in reader:
-            if len(cells) != len(COLUMNS) or not cells[-1]:
-                continue
-            try:
-                rows.append({n: _parse(c, k) for (n, k), c in zip(COLUMNS, cells, strict=True)})
-            except (ValueError, json.JSONDecodeError):
-                continue
+    try:
+        with path.open(newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if header != NAMES:
+                return rows if header is None else _foreign(path, header)
+            for cells in reader:
+                if len(cells) != len(COLUMNS) or not cells[-1]:
+                    continue
+                try:
+                    rows.append({n: _parse(c, k) for (n, k), c in zip(COLUMNS, cells, strict=True)})
+                except (ValueError, json.JSONDecodeError):
+                    continue
+    except (UnicodeDecodeError, csv.Error, IsADirectoryError) as err:
+        from pipeinspect.config.errors import ConfigError
+
+        raise ConfigError(f"{path}: not a readable results table ({type(err).__name__}: {err}); "
+                          "use a new --out folder") from None
     return rows
 
 

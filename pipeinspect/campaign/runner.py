@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from pipeinspect.campaign.engines import crashed_row, make_engine
-from pipeinspect.campaign.results import ResultsWriter
+from pipeinspect.campaign.results import ResultsWriter, read_state
 from pipeinspect.campaign.sampling import draw_run
 from pipeinspect.campaign.spec import CampaignSpec, load_spec, spec_digest
 from pipeinspect.campaign.worker import RunTask
@@ -110,7 +110,7 @@ class Campaign:
             meta["digest"] = hashlib.sha256(f"{digest}:{meta['detector_model']['sha256_16']}".encode()).hexdigest()[:16]
         path = self.out / "campaign.json"
         if path.exists():
-            old = json.loads(path.read_text())
+            old = read_state(path, "campaign")
             if old.get("digest") != meta["digest"] or old.get("seed") != meta["seed"]:
                 raise ConfigError(f"{self.out}: holds another campaign ({old.get('name')}, seed {old.get('seed')});"
                                   " to resume, run the same spec and --seed; otherwise use a new --out")

@@ -130,3 +130,22 @@ def test_reproduced_run_matches_its_row(tmp_path: Path) -> None:
     for key in METRIC_NAMES - WALL_METRICS:
         assert metrics.get(key) == row[key], key
     assert metrics["seed"] == row["run_seed"] and metrics["sim_time_s"] > 0
+
+
+@pytest.mark.parametrize("state, content", [
+    ("campaign.json", b""), ("campaign.json", b"{not json"), ("campaign.json", bytes(range(256))),
+    ("campaign.json", b"[1, 2]"), ("campaign.json", None), ("results.csv", bytes(range(256))),
+])
+def test_a_damaged_state_file_is_one_error_line_and_nothing_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                                 state: str, content: bytes | None) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    if content is None:
+        (out / state).mkdir()
+    else:
+        (out / state).write_bytes(content)
+    assert cli_main(["campaign", str(write_spec(tmp_path)), "--runs", "1", "--workers", "1", "--quiet",
+                     "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {out / state}: not a") and "--out" in err[0], err
+    assert not (out / "runs").exists()

@@ -82,3 +82,21 @@ def test_evaluate_bad_input_is_one_error_line(tmp_path: Path, capsys: pytest.Cap
     with pytest.raises(SystemExit) as exit_:  # 0 workers is refused, not read as "one per CPU"
         main(["evaluate", str(tmp_path / "s"), "--workers", "0", "--out", str(tmp_path / "o"), "--quiet"])
     assert exit_.value.code == 2 and "argument --workers: expected an integer in 1..512, got 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content", [b"", b"{", bytes(range(256)), b"null", None])
+def test_a_damaged_evaluation_json_is_one_error_line_and_nothing_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes | None,
+) -> None:
+    out = tmp_path / "o"
+    out.mkdir()
+    if content is None:
+        (out / "evaluation.json").mkdir()
+    else:
+        (out / "evaluation.json").write_bytes(content)
+    scenario = Path(__file__).resolve().parents[2] / "scenarios" / "default.yaml"
+    assert main(["evaluate", str(scenario), "--seeds", "1", "--no-baseline", "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {out / 'evaluation.json'}: ") and "--out" in err[0], err
+    assert not (out / "runs").exists()
