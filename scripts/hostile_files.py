@@ -26,7 +26,7 @@ this one covers the other file inputs. Sections (each prints its counts):
 * resume: ``evaluate`` and ``campaign`` resuming a folder whose state file is damaged.
 
 Each case runs ``pipeinspect.cli.main`` in a forked child with a wall-clock limit. A "clean
-error" is exit 2 with an ``error:`` line and no traceback; a "traceback" is any traceback or
+error" is exit 2 with an ``error:`` line and no traceback (as in ``hostile_input.py``); a "traceback" is any traceback or
 ``internal error`` line; a "hang" is a case killed at its limit; "accepted" is a damaged
 input the command took (exit 0); "valid run" / "refused valid" are the cases whose input is
 unusual but valid (16-bit PGM, empty label file, ...). ``--report`` writes one JSON line per
@@ -106,8 +106,8 @@ def judge(code: int | None, stderr: str) -> str:
         return "traceback"
     if code == 0:
         return "accepted"
-    if code == 2 and stderr.strip().splitlines() and stderr.strip().splitlines()[-1].startswith("error:"):
-        return "clean error"
+    if code == 2 and any(line.startswith("error:") for line in stderr.splitlines()):
+        return "clean error"  # (a property's parse error shows its line and a caret under the error line)
     return f"exit {code}"
 
 
@@ -746,7 +746,7 @@ def verify_section(tmp: Path, rng: random.Random) -> Section:
         ctx = next(iter(rates["inputs"][first_input]))
         for label, value in [("NaN", NAN), ("2", 2.0), ("-1", -1.0), ("a word", "often")]:
             rate_cases.append((f"rise {label}", rates_with(lambda d, v=value: d["inputs"][first_input][ctx].update(rise=v))))
-        rate_cases.append(("unknown input", rates_with(lambda d: d["inputs"].update(noSuchInput=d["inputs"][first_input]))))
+        rate_cases.append(("unknown input", rates_with(lambda d: d["inputs"].update(noSuchInput=d["inputs"][first_input]))))  # ignored
         rate_cases.append(("no stay", rates_with(lambda d: d["inputs"][first_input][ctx].pop("stay"))))
     for name, content in rate_cases:
         sec.add(f"--rates {name}", [*prob, "--scenario", "default", "--rates", str(write(content))], limit=120)

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 from .abstraction import Value
 
+MAX_DIGITS = 18  # a value compared in a property: no blackboard value needs more
+
 
 class PropertyError(ValueError):
     """A syntax or name error in a property, with its position."""
@@ -216,6 +218,8 @@ class _Parser:
     def value(self) -> Value:
         tok = self.tok
         if tok.kind == "num":
+            if len(tok.text) > MAX_DIGITS:
+                raise self.fail(f"a number of at most {MAX_DIGITS} digits")
             self.i += 1
             return int(tok.text)
         if tok.kind == "name" and tok.text in ("true", "false"):

@@ -129,6 +129,16 @@ class Rates:
                 raise ValueError(f"{origin}: '{name}' must be a probability in [0, 1], got {v}")
         if not (math.isfinite(rates.tick_s) and rates.tick_s > 0.0):
             raise ValueError(f"{origin}: 'tick_s' must be a positive number of seconds, got {rates.tick_s}")
+        for leaf, table in rates.outcomes.items():
+            bad = {s: w for s, w in table.items() if not (math.isfinite(w) and w >= 0.0)}
+            if bad:
+                raise ValueError(f"{origin}: outcomes.{leaf}: weights must be finite numbers >= 0, got {bad}")
+        bad_power = {c: w for c, w in rates.power_w.items() if not (math.isfinite(w) and w >= 0.0)}
+        if bad_power:
+            raise ValueError(f"{origin}: power_w: must be finite numbers of watts >= 0, got {bad_power}")
+        if not 1 <= rates.timer_stages <= MAX_TIMER_STAGES:
+            raise ValueError(f"{origin}: 'timer_stages' must be an integer in [1, {MAX_TIMER_STAGES}], "
+                             f"got {rates.timer_stages}")
         return rates
 
     def write(self, path: str | Path) -> None:
@@ -433,6 +443,10 @@ class PctlFile:
     properties: list[PctlProperty]
 
 
+MAX_PCTL_NESTING = 100
+MAX_TIMER_STAGES = 64  # stages of a timer's phase-type chain (the model grows with them)
+
+
 def parse_pctl(source: str, origin: str = "<pctl>") -> PctlFile:
     """``label NAME = <propositional formula>`` and ``NAME: <Storm PCTL>`` lines, ``#`` comments."""
     labels: dict[str, Formula] = {}
@@ -455,6 +469,12 @@ def parse_pctl(source: str, origin: str = "<pctl>") -> PctlFile:
         name, colon, text = line.partition(":")
         if not colon or not name.strip().isidentifier() or not text.strip():
             raise PropertyError(f"{where}: expected 'name: P=? [...]' or 'label NAME = formula'")
+        depth = deepest = 0
+        for ch in text:  # Storm's parser recurses per bracket: a deep nesting crashes the process
+            depth += (ch in "([{") - (ch in ")]}")
+            deepest = max(deepest, depth)
+        if deepest > MAX_PCTL_NESTING:
+            raise PropertyError(f"{where}: brackets nested {deepest} deep; at most {MAX_PCTL_NESTING}")
         props.append(PctlProperty(name.strip(), text.strip()))
     names = [p.name for p in props]
     dup = sorted({x for x in names if names.count(x) > 1})
@@ -568,7 +588,12 @@ def check(model: Model, shape: MissionShape, rates: Rates, pctl: PctlFile) -> Pr
 
 def load_pctl(path: str | Path) -> PctlFile:
     p = Path(path)
+    if p.exists() and not p.is_file():  # a fifo would block the read, a folder cannot be read
+        raise PropertyError(f"cannot read PCTL file {p}: not a regular file")
     try:
-        return parse_pctl(p.read_text(), str(p))
+        pctl = parse_pctl(p.read_text(), str(p))
     except (OSError, UnicodeDecodeError) as err:
         raise PropertyError(f"cannot read PCTL file {p}: {err}") from err
+    if not pctl.properties:
+        raise PropertyError(f"PCTL file {p} holds no properties (expected 'name: P=? [...]' lines)")
+    return pctl

@@ -59,11 +59,18 @@ def parse_properties(source: str, origin: str = "<properties>") -> list[Property
 
 def load_properties(path: str | Path) -> list[Property]:
     p = Path(path)
+    if p.exists() and not p.is_file():  # a fifo would block the read, a folder cannot be read
+        raise PropertyError(f"cannot read property file {p}: not a regular file")
     try:
         source = p.read_text()
     except OSError as err:
         raise PropertyError(f"cannot read property file {p}: {err.strerror}") from err
-    return parse_properties(source, str(p))
+    except UnicodeDecodeError as err:
+        raise PropertyError(f"cannot read property file {p}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+    props = parse_properties(source, str(p))
+    if not props:
+        raise PropertyError(f"property file {p} holds no properties (expected 'name: formula' lines)")
+    return props
 
 
 def _replace_atoms(f: Formula, fn: Callable[[Atom], Formula]) -> Formula:

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from pipeinspect.campaign.prediction import parse_sweep, transfer, with_field
 from pipeinspect.config.loader import load_scenario
@@ -242,3 +244,25 @@ def test_calibration_keeps_outcomes_apart_by_phase(tmp_path: Path, default_rates
     table = calibrate([path], default_rates, env, ["next_pipe"]).outcomes["next_pipe"]
     # the first tick has no previous one: ticks 2..40, ten of them with phase search
     assert table == {"SUCCESS/end": pytest.approx(29 / 39), "SUCCESS/search": pytest.approx(10 / 39)}
+
+
+@pytest.mark.parametrize(("edit", "said"), [
+    ("outcomes", "weights must be finite numbers >= 0"), ("timer_stages", "'timer_stages' must be an integer in [1, 64]"),
+    ("power_w", "power_w: must be finite"),
+])
+def test_rates_file_nonsense_that_would_build_a_wrong_or_huge_model_is_refused(
+    tmp_path: Path, default_rates: Rates, edit: str, said: str,
+) -> None:
+    path = tmp_path / "rates.yaml"
+    default_rates.write(path)
+    data = yaml.safe_load(path.read_text())
+    if edit == "outcomes":
+        leaf = next(iter(data["outcomes"]))
+        data["outcomes"][leaf] = {s: -1.0 for s in data["outcomes"][leaf]}
+    elif edit == "timer_stages":
+        data["timer_stages"] = 10**7
+    else:
+        data["power_w"] = {"*/*/*": float("nan")}
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=re.escape(said)):
+        Rates.load(path)
