@@ -746,10 +746,11 @@ def verify_section(tmp: Path, rng: random.Random) -> Section:
         ctx = next(iter(rates["inputs"][first_input]))
         for label, value in [("NaN", NAN), ("2", 2.0), ("-1", -1.0), ("a word", "often")]:
             rate_cases.append((f"rise {label}", rates_with(lambda d, v=value: d["inputs"][first_input][ctx].update(rise=v))))
-        rate_cases.append(("unknown input", rates_with(lambda d: d["inputs"].update(noSuchInput=d["inputs"][first_input]))))  # ignored
+        rate_cases.append(("unknown input", rates_with(lambda d: d["inputs"].update(noSuchInput=d["inputs"][first_input]))))
         rate_cases.append(("no stay", rates_with(lambda d: d["inputs"][first_input][ctx].pop("stay"))))
     for name, content in rate_cases:
-        sec.add(f"--rates {name}", [*prob, "--scenario", "default", "--rates", str(write(content))], limit=120)
+        sec.add(f"--rates {name}", [*prob, "--scenario", "default", "--rates", str(write(content))],
+                None if name == "unknown input" else False, limit=120)  # an input the tree lacks: unused
     for name, content in [("empty", ""), ("binary", bytes(range(256))), ("a list", "- 1\n"), ("keys missing", "spec: x\n"),
                           ("runs a word", "spec: smoke\nruns: many\nclasses: {}\n"),
                           ("classes a list", "spec: smoke\nruns: 3\nclasses: [1]\n")]:
