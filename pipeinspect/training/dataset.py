@@ -45,7 +45,14 @@ from pipeinspect.perception.tiles import make_tile
 from pipeinspect.sensors.sidescan import SOUND_SPEED, Ping, SideScanSonar
 from pipeinspect.training.display import DisplayChain, apply_display, draw_display
 from pipeinspect.training.distractors import FeatureTexture, LinearFeature, draw_linear_features
-from pipeinspect.training.labels import LabeledTile, LabelError, coco_document, read_coco, read_yolo, yolo_lines
+from pipeinspect.training.labels import (
+    LabeledTile,
+    LabelError,
+    coco_document,
+    read_coco,
+    read_yolo,
+    yolo_lines,
+)
 from pipeinspect.training.netpbm import read_netpbm, write_pgm
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.texture import SeabedTexture
