@@ -24,7 +24,9 @@ from pipeinspect.campaign.spec import CampaignSpec, load_spec, spec_digest
 from pipeinspect.campaign.worker import RunTask
 from pipeinspect.config.loader import ConfigError, scenario_from_dict
 
-# Test hook: "3:raise,5:hang" makes run 3 raise and run 5 hang until its wall-clock limit.
+# Test hook: "3:raise,5:hang" makes run 3 raise and run 5 hang until its wall-clock limit;
+# "5:hang@2" gives that run alone a limit of 2 s, so that a test need not make every run's limit
+# short (a run that must finish then does, however loaded the machine).
 INJECT_ENV = "PIPEINSPECT_CAMPAIGN_INJECT"
 
 
@@ -44,13 +46,20 @@ class CampaignOptions:
     detector_model: Path | None = None  # perception "detector": the ONNX file (None: the packaged default)
 
 
-def _inject_map() -> dict[int, str]:
-    out: dict[int, str] = {}
+def _inject_map() -> dict[int, tuple[str, float | None]]:
+    """Run index → (injected mode, that run's own wall-clock limit or None)."""
+    out: dict[int, tuple[str, float | None]] = {}
     for item in filter(None, os.environ.get(INJECT_ENV, "").split(",")):
         idx, _, mode = item.partition(":")
-        if mode not in ("raise", "hang"):
-            raise ConfigError(f"{INJECT_ENV}: expected 'INDEX:raise' or 'INDEX:hang' items, got {item!r}")
-        out[int(idx)] = mode
+        mode, _, limit = mode.partition("@")
+        try:
+            out[int(idx)] = (mode, float(limit) if limit else None)
+            ok = mode in ("raise", "hang") and (not limit or (mode == "hang" and float(limit) > 0.0))
+        except ValueError:
+            ok = False
+        if not ok:
+            raise ConfigError(f"{INJECT_ENV}: expected 'INDEX:raise', 'INDEX:hang' or 'INDEX:hang@SECONDS' items, "
+                              f"got {item!r}")
     return out
 
 
@@ -135,9 +144,10 @@ class Campaign:
 
     def _task(self, index: int, seed: int, text: str, run_dir: Path, params: dict[str, Any]) -> RunTask:
         s = self.spec
+        inject, limit = self.inject.get(index, (None, None))
         return RunTask(index=index, seed=seed, scenario_yaml=text, run_dir=str(run_dir), perception=s.perception,
-                       timeout_s=s.run_timeout_s, imaged_threshold=s.imaged_threshold, keep=s.keep_run_files,
-                       params=params, inject=self.inject.get(index),
+                       timeout_s=limit or s.run_timeout_s, imaged_threshold=s.imaged_threshold, keep=s.keep_run_files,
+                       params=params, inject=inject,
                        detector_model=str(self.model) if self.model is not None else None)
 
     def run(self) -> dict[str, Any]:

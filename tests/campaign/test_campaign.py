@@ -38,8 +38,8 @@ def rows_by_index(out: Path) -> dict[int, dict[str, Any]]:
 
 def test_failing_and_hanging_runs_are_recorded_and_the_campaign_goes_on(tmp_path: Path,
                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
-    spec = write_spec(tmp_path, run_timeout_s=3.0)
-    monkeypatch.setenv(INJECT_ENV, "0:hang,1:raise")
+    spec = write_spec(tmp_path)  # the smoke spec's 60 s limit: run 2 finishes however loaded the machine
+    monkeypatch.setenv(INJECT_ENV, "0:hang@2,1:raise")
     summary = run_campaign(CampaignOptions(spec, tmp_path / "out", runs=3, workers=2, progress=False))
     rows = rows_by_index(tmp_path / "out")
     assert sorted(rows) == [0, 1, 2]
