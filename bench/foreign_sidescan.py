@@ -4,7 +4,7 @@
 Ping-by-ping ray casting over a procedural heightfield seabed, written without
 reference to any other renderer.  numpy/scipy only.
 
-usage: python foreign_sss.py --tiles N --seed S --style STYLE --out DIR [--preview PNG]
+usage: python bench/foreign_sidescan.py --tiles N --seed S --style STYLE --out DIR [--preview PNG]
 STYLE: logbright | klein | twosided | mixed
 """
 import argparse
