@@ -42,7 +42,7 @@ def default_model_path() -> Path:
 
 
 def randomised_model_path() -> Path:
-    """The domain-randomised model with the orientation output (v3)."""
+    """The domain-randomised model with the orientation output (v6: trained with hard negatives too)."""
     return resources.model_file("pipe_detector_dr.onnx")
 
 

@@ -20,7 +20,7 @@ from pipeinspect.mission.options import RunOptions
 from pipeinspect.mission.run import run_mission
 from pipeinspect.perception.detector import default_model_path
 
-CANDIDATE = resources.model_file("pipe_detector_dr_v5.onnx")  # a shipped model other than the default
+CANDIDATE = resources.model_file("pipe_detector_dr_v3.onnx")  # a shipped model other than the default
 
 
 def _digest(path: Path) -> str:
