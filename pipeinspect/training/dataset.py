@@ -49,6 +49,7 @@ from pipeinspect.training.labels import (
     LabeledTile,
     LabelError,
     coco_document,
+    is_finite_number,
     read_coco,
     read_yolo,
     yolo_lines,
@@ -430,10 +431,6 @@ _SONAR_NUMBERS = {"range": "a positive number (m)", "samples_per_side": "a posit
 _BOX_NUMBERS = ("box_theta", "box_crossing_deg", "box_burial", "box_ground_range", "box_rel_bearing")
 
 
-def _finite(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def check_sonar_meta(meta: Any, boxes: int, where: str) -> dict[str, Any]:
     """An image's ``sonar`` metadata as the evaluation reads it, or a :class:`LabelError` naming ``where``,
     the key and what it must be (the per-box lists must have one entry per label box)."""
@@ -443,7 +440,7 @@ def check_sonar_meta(meta: Any, boxes: int, where: str) -> dict[str, Any]:
         if key not in meta:
             continue
         v = meta[key]
-        ok = _finite(v) and (v >= 0 if key == "altitude" else v > 0)
+        ok = is_finite_number(v) and (v >= 0 if key == "altitude" else v > 0)
         if ok and "integer" in what:
             ok = float(v).is_integer()
         if not ok:
@@ -459,7 +456,7 @@ def check_sonar_meta(meta: Any, boxes: int, where: str) -> dict[str, Any]:
         if not isinstance(v, list) or len(v) != boxes:
             raise LabelError(f"{where}: sonar.{key} must be a list with one entry per label box ({boxes}), "
                              f"got {short_repr(v)}")
-        if key in _BOX_NUMBERS and not all(_finite(x) for x in v):
+        if key in _BOX_NUMBERS and not all(is_finite_number(x) for x in v):
             raise LabelError(f"{where}: sonar.{key} must hold finite numbers, got {short_repr(v)}")
         if key == "box_side" and not all(isinstance(x, str) for x in v):
             raise LabelError(f"{where}: sonar.{key} must hold strings (port, starboard), got {short_repr(v)}")

@@ -120,7 +120,8 @@ def coco_document(tiles: Sequence[LabeledTile], file_names: Sequence[str]) -> di
     return {"images": images, "annotations": annotations, "categories": [CATEGORY]}
 
 
-def _is_number(v: Any) -> bool:
+def is_finite_number(v: Any) -> bool:
+    """A JSON number (not a boolean) that is finite."""
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
@@ -168,7 +169,7 @@ def read_coco(path: Path) -> dict[str, tuple[dict[str, Any], NDArray[np.float64]
         if not isinstance(ann, dict):
             raise LabelError(f"{where}: expected an object with 'image_id' and 'bbox', got {short_repr(ann)}")
         bbox, iid = ann.get("bbox"), ann.get("image_id")
-        if not isinstance(bbox, list) or len(bbox) != 4 or not all(_is_number(v) for v in bbox):
+        if not isinstance(bbox, list) or len(bbox) != 4 or not all(is_finite_number(v) for v in bbox):
             raise LabelError(f"{where}: 'bbox' must be [x, y, w, h], 4 finite numbers, got {short_repr(bbox)}")
         x, y, w, h = (float(v) for v in bbox)
         if w < 0 or h < 0:
