@@ -12,8 +12,9 @@ Labels follow pipeinspect's convention (the pipe's own echo, padded, at least 12
 renderer reading it its own way (B splits a pipe where its echo fades below a quarter of the
 return, and boxes pipes up to 90 % buried that barely show).
 
-For each model: AP50 per look, and per condition bin over a renderer's looks, beside the model's
-AP50 on the project's own held-out tiles (same count, ``--own-seed``) and the ratio foreign / own.
+For each model: AP50 per look, and per condition bin over a renderer's looks, AP at IoU 0.1 (was
+each pipe found at all, wherever the renderer ends its box), beside the model's AP50 on the
+project's own held-out tiles (same count, ``--own-seed``) and the ratio foreign / own.
 
     .venv/bin/python bench/bench_foreign_imagery.py [--renderer a b] [--tiles 300] [--seed 1] [--model A.onnx B.onnx]
 """
@@ -68,11 +69,13 @@ def main() -> None:
         for r in args.renderer:
             per_look = {look: evaluate(det, sets[(r, look)]).ap50 for look in RENDERERS[r][2]}
             pooled = evaluate(det, [t for look in RENDERERS[r][2] for t in sets[(r, look)]])
-            entry[r] = {"foreign_ap50": pooled.ap50, "ratio": pooled.ap50 / own_ap, "per_look": per_look,
+            entry[r] = {"foreign_ap50": pooled.ap50, "foreign_ap10": pooled.ap10, "ratio": pooled.ap50 / own_ap,
+                        "per_look": per_look,
                         "recall": pooled.recall, "precision": pooled.precision, "bins": pooled.bins}
             plot_bins(pooled.bins or {}, args.out / f"ap_by_bin_{r}_{model.stem}.png",
                       f"AP50 per condition, foreign renderer {r.upper()} (seed {args.seed}) - {model.name}")
-            print(f"  renderer {r.upper()}: AP50 {pooled.ap50:.3f} (ratio to own {pooled.ap50 / own_ap:.2f}; recall "
+            print(f"  renderer {r.upper()}: AP50 {pooled.ap50:.3f} (ratio to own {pooled.ap50 / own_ap:.2f}; AP at IoU "
+                  f"0.1 {pooled.ap10:.3f}; recall "
                   f"{pooled.recall:.3f}, precision {pooled.precision:.3f} at score 0.3); per look: "
                   + ", ".join(f"{k} {v:.3f}" for k, v in per_look.items()))
             for cond, bins in (pooled.bins or {}).items():

@@ -53,6 +53,9 @@ class EvalResult:
     orientation_error_deg_median: float | None = None
     orientation_error_deg_p90: float | None = None
     bins: dict[str, dict[str, dict[str, float | int | None]]] | None = None
+    # AP at IoU 0.1: was each pipe found at all, wherever its box ends. Other sources label a pipe
+    # their own way (one box per fragment where its echo fades, say), which costs IoU, not finding.
+    ap10: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -253,6 +256,7 @@ def evaluate(detector: Detector, tiles: Sequence[LabeledTile], score_threshold: 
         preds.append(detector.detect(tile.image))
         times.append(time.perf_counter() - t0)
     ap, _, _ = average_precision(preds, [t.boxes for t in tiles])
+    ap10, _, _ = average_precision(preds, [t.boxes for t in tiles], iou_threshold=0.1)
     tp, fp, fn, errors, orient = _match_at_threshold(preds, tiles, score_threshold)
     return EvalResult(
         ap50=round(ap, 4),
@@ -266,6 +270,7 @@ def evaluate(detector: Detector, tiles: Sequence[LabeledTile], score_threshold: 
         orientation_error_deg_median=round(float(np.median(orient)), 2) if orient else None,
         orientation_error_deg_p90=round(float(np.percentile(orient, 90)), 2) if orient else None,
         bins=ap_by_bin(preds, tiles),
+        ap10=round(ap10, 4),
     )
 
 

@@ -11,12 +11,14 @@ import pytest
 
 from pipeinspect.cli import main
 from pipeinspect.config.scenario import Scenario
+from pipeinspect.perception.boxes import Box
 from pipeinspect.perception.detector import OnnxDetector, default_model_path, randomised_model_path
 from pipeinspect.perception.history import StateHistory
 from pipeinspect.perception.online import OnlineDetector
 from pipeinspect.sensors.sidescan import SideScanSonar
 from pipeinspect.training.dataset import DatasetConfig, generate
 from pipeinspect.training.evaluate import evaluate
+from pipeinspect.training.labels import LabeledTile
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.texture import SeabedTexture
 from pipeinspect.world.world import World
@@ -119,13 +121,38 @@ def test_a_single_perpendicular_crossing_gives_position_and_direction(randomised
 def test_cli_eval_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert main(["detector", "eval", "--tiles", "6", "--seed", "3", "--json", "--out", str(tmp_path / "ev")]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert {"ap50", "recall", "precision", "center_error_m_median", "latency_ms_p50",
+    assert {"ap50", "ap10", "recall", "precision", "center_error_m_median", "latency_ms_p50",
             "orientation_error_deg_median", "bins"} <= out.keys()
+    assert out["ap10"] >= out["ap50"]  # a box that overlaps a pipe at IoU 0.5 does at 0.1 too
     assert out["tiles"] == 6
     assert set(out["bins"]) == {"crossing_deg", "burial_pct", "ground_range_m", "sides"}
     assert list(out["bins"]["crossing_deg"]) == ["0-15", "15-45", "45-75", "75-90"]
     assert json.loads((tmp_path / "ev" / "eval.json").read_text()) == out
     assert (tmp_path / "ev" / "ap_by_bin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+class _FixedBoxes:
+    """A stand-in detector that gives the same boxes for any tile (the evaluation's arithmetic only)."""
+
+    input_size = (256, 256)
+
+    def __init__(self, boxes: list[Box]) -> None:
+        self.boxes = boxes
+
+    def detect(self, tile: np.ndarray) -> list[Box]:
+        return list(self.boxes)
+
+    def detect_batch(self, tiles: list[np.ndarray]) -> list[list[Box]]:
+        return [self.detect(t) for t in tiles]
+
+
+def test_ap10_finds_a_pipe_whose_box_another_source_ends_elsewhere() -> None:
+    # Another source boxes the pipe as two fragments where its echo fades; the detector gives one box
+    # for the whole visible pipe: no fragment reaches IoU 0.5, both are found at IoU 0.1.
+    tile = LabeledTile("t", np.zeros((256, 256), np.uint8), np.array([[100.0, 0.0, 120.0, 100.0],
+                                                                    [100.0, 140.0, 120.0, 256.0]]))
+    res = evaluate(_FixedBoxes([Box(98.0, 0.0, 122.0, 256.0, 0.9)]), [tile])
+    assert res.ap50 == 0.0 and res.ap10 == 0.5  # the one box matches one fragment at IoU 0.1, not both
 
 
 def _graph(path: Path, in_name: str, in_shape: list[object], outs: dict[str, list[object]], meta: dict[str, str]) -> Path:
