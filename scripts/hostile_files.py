@@ -36,69 +36,33 @@ case: section, name, command, exit status, verdict, the last stderr line.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
 import random
 import shutil
-import signal
 import struct
 import sys
 import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable
-from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
+import hostile_input  # noqa: E402 - the sibling script's forked-child runner
+
 NAN, INF = float("nan"), float("inf")
 
 
-# -- running one case in a forked child ---------------------------------------------------------
+# -- running one case in a forked child (hostile_input's runner, with this script's verdicts) ----
 
 def in_child(fn: Callable[[], int], limit: float) -> tuple[str, int | None, str]:
     """Run ``fn`` in a forked child with ``limit`` wall seconds; (verdict, exit code, stderr)."""
-    err = tempfile.TemporaryFile()
-    pid = os.fork()
-    if pid == 0:  # the child: stderr to the file, stdout discarded
-        code = 1
-        try:
-            os.dup2(err.fileno(), 2)
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
-            sys.stderr = os.fdopen(2, "w", buffering=1)
-            with redirect_stdout(io.StringIO()):
-                code = fn()
-        except SystemExit as e:
-            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
-        except BaseException:  # noqa: BLE001 - a traceback is what the harness counts
-            import traceback
-
-            traceback.print_exc()
-            code = 1
-        finally:
-            sys.stderr.flush()
-            os._exit(int(code))
-    deadline = time.monotonic() + limit
-    status = None
-    while time.monotonic() < deadline:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            break
-        time.sleep(0.02)
-    else:
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-        err.seek(0)
-        return "hang", None, err.read().decode(errors="replace")
-    err.seek(0)
-    text = err.read().decode(errors="replace")
-    code = os.waitstatus_to_exitcode(status) if status is not None else None
-    return judge(code, text), code, text
+    return hostile_input.in_child(fn, limit, judge)
 
 
 def judge(code: int | None, stderr: str) -> str:

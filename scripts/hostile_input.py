@@ -54,8 +54,12 @@ NAN, INF = float("nan"), float("inf")
 
 # -- running one case in a forked child ---------------------------------------------------------
 
-def in_child(fn: Callable[[], int], limit: float) -> tuple[str, int | None, str]:
-    """Run ``fn`` in a forked child with ``limit`` wall seconds; (verdict, exit code, stderr)."""
+def in_child(fn: Callable[[], int], limit: float,
+             verdict: Callable[[int | None, str], str] | None = None) -> tuple[str, int | None, str]:
+    """Run ``fn`` in a forked child with ``limit`` wall seconds; (verdict, exit code, stderr).
+
+    ``verdict`` names the outcome from (exit code, stderr); :func:`judge` by default.
+    """
     err = tempfile.TemporaryFile()
     pid = os.fork()
     if pid == 0:  # the child: stderr to the file, stdout discarded
@@ -92,7 +96,7 @@ def in_child(fn: Callable[[], int], limit: float) -> tuple[str, int | None, str]
     err.seek(0)
     text = err.read().decode(errors="replace")
     code = os.waitstatus_to_exitcode(status) if status is not None else None
-    return judge(code, text), code, text
+    return (verdict or judge)(code, text), code, text
 
 
 def judge(code: int | None, stderr: str) -> str:

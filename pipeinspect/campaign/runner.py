@@ -51,13 +51,15 @@ def _inject_map() -> dict[int, tuple[str, float | None]]:
     out: dict[int, tuple[str, float | None]] = {}
     for item in filter(None, os.environ.get(INJECT_ENV, "").split(",")):
         idx, _, mode = item.partition(":")
-        mode, _, limit = mode.partition("@")
+        mode, _, limit_text = mode.partition("@")
         try:
-            out[int(idx)] = (mode, float(limit) if limit else None)
-            ok = mode in ("raise", "hang") and (not limit or (mode == "hang" and float(limit) > 0.0))
+            index, limit = int(idx), float(limit_text) if limit_text else None
+            ok = mode in ("raise", "hang") and (limit is None or (mode == "hang" and limit > 0.0))
         except ValueError:
             ok = False
-        if not ok:
+        if ok:
+            out[index] = (mode, limit)
+        else:
             raise ConfigError(f"{INJECT_ENV}: expected 'INDEX:raise', 'INDEX:hang' or 'INDEX:hang@SECONDS' items, "
                               f"got {item!r}")
     return out
