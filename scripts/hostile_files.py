@@ -198,7 +198,8 @@ def dataset_section(tmp: Path, rng: random.Random) -> Section:
     for name, text in [("NaN", "0 nan 0.5 0.1 0.1"), ("inf", "0 0.5 inf 0.1 0.1"), ("-inf w", "0 0.5 0.5 -inf 0.1"),
                        ("negative", "0 -0.5 0.5 0.1 0.1"), ("huge", "0 0.5 0.5 1e300 0.1"), ("1e400", "0 1e400 0.5 0.1 0.1"),
                        ("4 fields", "0 0.5 0.5 0.1"), ("6 fields", "0 0.5 0.5 0.1 0.1 9"), ("words", "a b c d e"),
-                       ("float class", "0.5 0.5 0.5 0.1 0.1"),
+                       ("float class", "0.5 0.5 0.5 0.1 0.1"), ("class 1e20", "1e20 0.5 0.5 0.1 0.1"),
+                       ("class -1", "-1 0.5 0.5 0.1 0.1"), ("class nan", "nan 0.5 0.5 0.1 0.1"),
                        ("zero w", "0 0.5 0.5 0 0.1"), ("NUL", "0 0.5\x00 0.5 0.1 0.1"), ("extra box", None)]:
         if text is None:  # labels and the sonar metadata's per-box lists disagree
             variant(f"labels {name}", lambda d: (d / lab0).write_text((d / lab0).read_text() + "0 0.5 0.5 0.1 0.1\n"))
@@ -419,7 +420,7 @@ def subpipe_section(tmp: Path, rng: random.Random) -> Section:
     def band_loop(d: Path) -> None:
         (d / "DATA" / "Chunk2").mkdir()
         (d / "DATA" / "Chunk2" / "SSS_HF_images").symlink_to(d / "DATA" / "Chunk2" / "SSS_HF_images")
-    variant("SSS_HF_images symlink loop", band_loop, True)  # a broken link, skipped as any non-folder
+    variant("SSS_HF_images symlink loop", band_loop)  # skipping it would drop a band's images without a word
     variant("no band folders", lambda d: shutil.rmtree(d / "DATA"))
     return sec
 
@@ -523,10 +524,9 @@ def xtf_section(tmp: Path, rng: random.Random) -> Section:
         add(f"{name} NaN (ping 7 only)", every_ping(off, fmt, NAN, range(7, 8)))
     for name, off in [("heading", P.SensorHeading.offset), ("altitude", P.SensorPrimaryAltitude.offset),
                       ("depth", P.SensorDepth.offset), ("sound velocity", P.SoundVelocity.offset)]:
-        unused = name == "sound velocity"  # the reader takes the range from the channel headers
-        for v in (NAN, INF, -1e30):
-            add(f"{name} {v}", every_ping(off, "<f", v), None if unused or (v == -1e30 and name != "depth") else False)
-        add(f"{name} NaN (ping 9 only)", every_ping(off, "<f", NAN, range(9, 10)), None if unused else False)
+        for v in (NAN, INF, -1e30):  # -1e30: no altitude, depth or speed of sound (a heading is taken mod 360)
+            add(f"{name} {v}", every_ping(off, "<f", v), None if v == -1e30 and name == "heading" else False)
+        add(f"{name} NaN (ping 9 only)", every_ping(off, "<f", NAN, range(9, 10)))
     for name, off, fmt, v in [("month 13", P.Month.offset, "<B", 13), ("month 0", P.Month.offset, "<B", 0),
                               ("day 0", P.Day.offset, "<B", 0), ("day 40", P.Day.offset, "<B", 40),
                               ("hour 99", P.Hour.offset, "<B", 99), ("year 0", P.Year.offset, "<H", 0),

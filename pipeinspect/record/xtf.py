@@ -17,8 +17,9 @@ Simulated time ``t`` is stamped as ``XTF_EPOCH + t``: scenarios carry no date.
 Reading (:func:`read_xtf`): any XTF file with a port and a starboard sonar channel and
 lat/lon navigation → :class:`XtfSegment` s of consecutive pings with the same range and
 sample count (a sonar's range setting can change mid-file), near → far on both sides. Missing
-heading falls back to the gyro, then the course over ground; missing altitude to the first
-bottom return tracked in the data.
+heading falls back to the gyro, then the course over ground; missing altitude (0 or negative, as
+writers mark it) to the first bottom return tracked in the data. Values no vehicle or water gives (an
+altitude or depth beyond 12 km, a SoundVelocity outside 650…850 or 1300…1700 m/s) are refused.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ PROGRAM = b"pipeinsp"  # RecordingProgramName (8 bytes): marks files whose sampl
 FILE_NAME = "sidescan.xtf"
 SCALE16 = 65535.0
 SOUND_SPEED = 1500.0
+SOUND_SPEED_RANGE = (1300.0, 1700.0)  # m/s: a margin around any water's 1400…1600
 KNOTS = 1.0 / 0.514444
 NAV_KEEP = 4096  # poses kept for interpolation (~200 s at 20 steps/s)
 MAX_SLANT = 20_000.0  # m: no side-scan sonar reaches further
@@ -363,6 +365,13 @@ def read_xtf(path: str | Path) -> XtfFile:
                 raise XtfError(f"{path}: ping {k}: {name} is {float(getattr(ping, name))}; expected a finite number")
         if not abs(float(ping.SensorDepth)) <= MAX_DEPTH:
             raise XtfError(f"{path}: ping {k}: SensorDepth {float(ping.SensorDepth)} m; expected within ±{MAX_DEPTH:g} m")
+        for name in ("SensorPrimaryAltitude", "SensorAuxAltitude"):
+            # <= 0 is how writers say "no altitude" (kept: the bottom is then tracked in the data); a magnitude
+            # no ocean has is a damaged header, not a missing value
+            if not abs(float(getattr(ping, name))) <= MAX_DEPTH:
+                raise XtfError(f"{path}: ping {k}: {name} {float(getattr(ping, name))} m; expected an altitude up to "
+                               f"{MAX_DEPTH:g} m, or 0 or a negative value down to -{MAX_DEPTH:g} for none")
+        _check_sound_velocity(float(ping.SoundVelocity), path, k)
         slant = float(ch_s.SlantRange or ch_p.SlantRange)
         if not 0.0 < slant <= MAX_SLANT:
             raise XtfError(f"{path}: ping {k}: slant range {slant} m; the channel headers must give the range "
@@ -393,6 +402,20 @@ def read_xtf(path: str | Path) -> XtfFile:
             start = k
     out.pings_without_altitude = sum(1 for r in rows if not float(r[4].SensorPrimaryAltitude) > 0.0)
     return out
+
+
+def _check_sound_velocity(v: float, path: Path, k: int) -> None:
+    """SoundVelocity 0 (not recorded), half the speed of sound (XTF's convention, range = it × two-way time,
+    as :class:`XtfWriter` writes it) or the full speed some writers store; else :class:`XtfError`.
+
+    The reader takes the range from the channel headers, not from this field, so either convention is fine.
+    """
+    if v == 0.0:
+        return
+    lo, hi = SOUND_SPEED_RANGE
+    if not (lo / 2 <= v <= hi / 2 or lo <= v <= hi):
+        raise XtfError(f"{path}: ping {k}: SoundVelocity {v} m/s; expected {lo / 2:g}…{hi / 2:g} (half the speed of "
+                       f"sound, XTF's convention) or {lo:g}…{hi:g} m/s (the full speed), or 0 (not recorded)")
 
 
 def _segment(rows: Sequence[tuple[float, NDArray[np.float64], NDArray[np.float64], float, Any]], scale: np.float64,

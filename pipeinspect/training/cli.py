@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
@@ -132,13 +133,39 @@ def _eval(args: argparse.Namespace) -> int:
     from pipeinspect.training.labels import LabeledTile
     from pipeinspect.training.subpipe import SubPipeError
 
+    # the model and --out first: a bad one fails before minutes of tile generation or reading
+    det: Detector
+    if args.yolox:
+        if not args.model:
+            print("error: --yolox needs --model PATH", file=sys.stderr)
+            return 2
+        try:
+            strides = tuple(int(x) for x in args.strides.split(","))
+        except ValueError:
+            print(f"error: --strides: expected a comma list of integers such as 8,16,32, got {args.strides!r}",
+                  file=sys.stderr)
+            return 2
+        try:
+            det = YoloxDetector(args.model, tuple(args.input_size) if args.input_size else None, strides=strides,
+                                score_threshold=0.05, decoded=_EXPORTS[args.yolox_export])
+        except ValueError as err:
+            print(f"error: --model {args.model} (YOLOX): {err}", file=sys.stderr)
+            return 2
+    else:
+        det = OnnxDetector(args.model, threads=1, score_threshold=0.05)
+    out_dir = Path(args.out) if args.out else None
+    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
+        print(f"error: --out {out_dir}: exists and is not a folder", file=sys.stderr)
+        return 2
     tiles: Sequence[LabeledTile]
     if args.data:
         root = Path(args.data)
         if not root.is_dir():
             print(f"error: --data {root}: not a folder", file=sys.stderr)
             return 2
-        if (root / "annotations.json").is_file():
+        # present in any form (a fifo, a folder, a link loop): a pipeinspect dataset, refused by its reader,
+        # not a SubPipe tree with a confusing 'no SSS_HF_images folder'
+        if os.path.lexists(root / "annotations.json"):
             from pipeinspect.training.dataset import read_dataset
             from pipeinspect.training.labels import LabelError
             from pipeinspect.training.netpbm import NetpbmError
@@ -165,29 +192,6 @@ def _eval(args: argparse.Namespace) -> int:
         if args.narrow:
             cfg = replace(cfg, display_chains=False, two_sided_fraction=0.0, max_crossing_deg=45.0)
         tiles = generate_with_bar(cfg, "held-out tiles")
-    det: Detector
-    if args.yolox:
-        if not args.model:
-            print("error: --yolox needs --model PATH", file=sys.stderr)
-            return 2
-        try:
-            strides = tuple(int(x) for x in args.strides.split(","))
-        except ValueError:
-            print(f"error: --strides: expected a comma list of integers such as 8,16,32, got {args.strides!r}",
-                  file=sys.stderr)
-            return 2
-        try:
-            det = YoloxDetector(args.model, tuple(args.input_size) if args.input_size else None, strides=strides,
-                                score_threshold=0.05, decoded=_EXPORTS[args.yolox_export])
-        except ValueError as err:
-            print(f"error: --model {args.model} (YOLOX): {err}", file=sys.stderr)
-            return 2
-    else:
-        det = OnnxDetector(args.model, threads=1, score_threshold=0.05)
-    out_dir = Path(args.out) if args.out else None
-    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
-        print(f"error: --out {out_dir}: exists and is not a folder", file=sys.stderr)
-        return 2
     try:
         res = evaluate(det, tiles, score_threshold=args.score_threshold).as_dict()
     except SubPipeError as err:  # pixels are decoded during evaluation: a truncated image shows there

@@ -49,6 +49,7 @@ from pipeinspect.training.labels import (
     LabeledTile,
     LabelError,
     coco_document,
+    entry_kind,
     is_finite_number,
     read_coco,
     read_yolo,
@@ -471,6 +472,9 @@ def read_dataset(root: Path) -> list[LabeledTile]:
     :class:`~pipeinspect.training.netpbm.NetpbmError`, naming the file and what was expected.
     """
     coco_path = root / "annotations.json"
+    if os.path.lexists(coco_path) and not coco_path.is_file():  # a fifo would block the read, a folder fail it
+        raise LabelError(f"{coco_path}: {entry_kind(coco_path)}, not a regular file "
+                         "(expected the dataset's COCO JSON file)")
     if not coco_path.is_file():
         raise FileNotFoundError(f"{root}: no annotations.json (not a dataset written by pipeinspect)")
     entries = read_coco(coco_path)

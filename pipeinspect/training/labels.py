@@ -7,8 +7,11 @@ bbox = [x, y, w, h] in pixels), ``categories``.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
+import stat
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -70,6 +73,10 @@ def _read_yolo(
         parts = text.split()
         if len(parts) != 5:
             raise LabelError(f"{path}:{lineno}: expected 'class cx cy w h' (5 fields), got {len(parts)}: {text!r}")
+        # ASCII digits only: int() would also take '-1', '+0', '1_0' and other scripts' digits
+        if not (parts[0].isascii() and parts[0].isdigit()):
+            raise LabelError(f"{path}:{lineno}: class id must be a non-negative integer (0, 1, ...), "
+                             f"got {short_repr(parts[0])} in {text!r}")
         try:
             cls = int(parts[0])
             cx, cy, w, h = (float(p) for p in parts[1:])
@@ -118,6 +125,21 @@ def coco_document(tiles: Sequence[LabeledTile], file_names: Sequence[str]) -> di
                 "area": round(bw * bh, 3), "iscrowd": 0,
             })
     return {"images": images, "annotations": annotations, "categories": [CATEGORY]}
+
+
+def entry_kind(path: Path) -> str:
+    """What ``path`` is, in words, for an error about a file that is not a regular one."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            return "a symlink loop"
+        return "a broken symlink" if os.path.islink(path) else "missing"
+    for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a fifo"), (stat.S_ISSOCK, "a socket"),
+                       (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"), (stat.S_ISREG, "a regular file")):
+        if test(mode):
+            return what
+    return "not a regular file"
 
 
 def is_finite_number(v: Any) -> bool:

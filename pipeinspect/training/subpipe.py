@@ -27,6 +27,7 @@ scan reads only image headers and labels.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-from pipeinspect.training.labels import LabeledTile, LabelError, read_coco, read_yolo_clipped
+from pipeinspect.training.labels import LabeledTile, LabelError, entry_kind, read_coco, read_yolo_clipped
 from pipeinspect.training.netpbm import NetpbmError, read_netpbm, too_large
 
 Band = Literal["HF", "LF"]
@@ -194,12 +195,24 @@ class SubPipeSet(Sequence[LabeledTile]):
                 "box_parts_dropped": self.dropped}
 
 
-def _band_dirs(root: Path, bands: Sequence[Band]) -> list[tuple[Band, Path]]:
+def _band_dirs(root: Path, bands: Sequence[Band], problems: list[str]) -> list[tuple[Band, Path]]:
+    """The band folders under ``root``; an entry with a band folder's name that is no folder (a symlink
+    loop, a broken link, a file) is a problem: skipping it would drop its images without a word."""
     found: list[tuple[Band, Path]] = []
     for band in bands:
         name = IMAGE_DIRS[band]
-        dirs = [root] if root.name == name else sorted(p for p in root.rglob(name) if p.is_dir())
-        found.extend((band, d) for d in dirs)
+        if root.name == name:
+            found.append((band, root))
+            continue
+        dirs = []
+        # os.walk, not rglob: rglob passes over an entry it cannot follow; links are not descended into
+        for top, dirnames, others in os.walk(root):
+            if name in dirnames:
+                dirs.append(Path(top) / name)
+            if name in others:
+                p = Path(top) / name
+                problems.append(f"{p}: {entry_kind(p)}, not a folder (expected {LAYOUT})")
+        found.extend((band, d) for d in sorted(dirs))
     return found
 
 
@@ -261,11 +274,11 @@ def read_subpipe(
         raise SubPipeError([f"labels: expected auto, yolo or coco, got {labels!r}"])
     if tile is not None and (tile[0] < 1 or tile[1] < 1):
         raise SubPipeError([f"tile: expected positive ROWS COLS, got {tile}"])
-    dirs = _band_dirs(root, bands)
-    if not dirs:
+    problems: list[str] = []
+    dirs = _band_dirs(root, bands, problems)
+    if not dirs and not problems:
         raise SubPipeError([f"{root}: no {' or '.join(IMAGE_DIRS[b] for b in bands)} folder (expected {LAYOUT})"])
     out = SubPipeSet(root)
-    problems: list[str] = []
     for band, folder in dirs:
         image_dir = folder / "Image"
         if not image_dir.is_dir():

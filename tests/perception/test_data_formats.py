@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -121,6 +122,12 @@ def test_every_loader_problem_is_collected(tmp_path: Path) -> None:
     assert any("1001.pbm: not a netpbm grey/bit image" in p for p in problems)
     assert any("Chunk2/SSS_HF_images: no Image/ folder" in p for p in problems)
     (tmp_path / "other").mkdir()
+    loop = tmp_path / "other/Chunk3/SSS_HF_images"  # a link to itself is no folder, but not nothing either
+    loop.parent.mkdir()
+    loop.symlink_to(loop)
+    with pytest.raises(SubPipeError, match=re.escape(f"{loop}: a symlink loop, not a folder")):
+        read_subpipe(tmp_path / "other")
+    loop.unlink()
     with pytest.raises(SubPipeError, match="no SSS_HF_images or SSS_LF_images folder"):
         read_subpipe(tmp_path / "other")
     with pytest.raises(SubPipeError, match="missing: not a folder"):
@@ -182,6 +189,12 @@ def test_yolo_reader_errors_name_file_and_line(tmp_path: Path) -> None:
         read_yolo(bad, 100, 40)
     boxes, clipped = read_yolo_clipped(bad, 100, 40)
     assert clipped == 1 and same(boxes, [[90.0, 10.0, 100.0, 30.0]])
+    for cls in ("1e20", "0.5", "nan", "-1", "+0", "1_0", "\u0663"):  # int() takes the last three
+        bad.write_text(f"0 0.5 0.5 0.1 0.1\n{cls} 0.5 0.5 0.2 0.5\n")
+        with pytest.raises(LabelError, match=r"0001\.txt:2: class id must be a non-negative integer"):
+            read_yolo_clipped(bad, 100, 40)
+    bad.write_text("99999999999999999999 0.5 0.5 0.2 0.5\n")  # a class id of any size is a class id
+    assert len(read_yolo(bad, 100, 40)) == 1
 
 
 def test_netpbm_round_trip_and_errors(tmp_path: Path) -> None:
@@ -254,10 +267,25 @@ def _coco_with(root: Path, edit: object) -> None:
     (root / "annotations.json").write_text(json.dumps(doc))
 
 
+def _replace_with_fifo(path: Path) -> None:
+    path.unlink()
+    os.mkfifo(path)  # reading it would block: the reader must refuse it without opening it
+
+
 @pytest.mark.parametrize("name, damage, expected", [
     ("truncated image", lambda d: (d / "images/a.pgm").write_bytes(b"P5\n32 32\n255\nab"), r"a\.pgm: not a readable netpbm"),
     ("image bomb", lambda d: (d / "images/a.pgm").write_bytes(b"P5\n100000 100000\n255\n"), r"a\.pgm: the header claims too many pixels"),
     ("label NaN", lambda d: (d / "labels/a.txt").write_text("0 nan 0.5 0.1 0.1\n"), r"a\.txt:1: values must be normalised"),
+    ("label class 1e20", lambda d: (d / "labels/a.txt").write_text("1e20 0.5 0.5 0.1 0.1\n"),
+     r"a\.txt:1: class id must be a non-negative integer \(0, 1, \.\.\.\), got '1e20'"),
+    ("label class -1", lambda d: (d / "labels/a.txt").write_text("-1 0.5 0.5 0.1 0.1\n"), r"a\.txt:1: class id must be"),
+    ("annotations.json a fifo", lambda d: _replace_with_fifo(d / "annotations.json"),
+     r"annotations\.json: a fifo, not a regular file \(expected the dataset's COCO JSON file\)"),
+    ("annotations.json a folder", lambda d: ((d / "annotations.json").unlink(), (d / "annotations.json").mkdir()),
+     r"annotations\.json: a folder, not a regular file"),
+    ("annotations.json a symlink loop", lambda d: ((d / "annotations.json").unlink(),
+                                                   (d / "annotations.json").symlink_to(d / "annotations.json")),
+     r"annotations\.json: a symlink loop, not a regular file"),
     ("not JSON", lambda d: (d / "annotations.json").write_text("{"), r"annotations\.json: not a COCO detection file"),
     ("a list", lambda d: (d / "annotations.json").write_text("[]"), r"expected a JSON object with an 'images' list"),
     ("no file_name", lambda d: _coco_with(d, lambda c: c["images"][0].pop("file_name")), r"images\[0\]: 'file_name' must be"),

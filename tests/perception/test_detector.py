@@ -202,10 +202,19 @@ def test_a_model_that_is_not_the_detector_its_metadata_claims_is_refused_up_fron
     assert not (tmp_path / "r").exists()
 
 
-def test_yolox_model_that_does_not_load_is_one_error_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_yolox_model_that_does_not_load_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Refused before any held-out tile is generated (minutes for a large --tiles), the only stderr line."""
+    from pipeinspect.training import dataset
+
+    def no_tiles(*args: object, **kwargs: object) -> None:
+        raise AssertionError("tiles generated before the model was checked")
+
+    monkeypatch.setattr(dataset, "generate_with_bar", no_tiles)
     junk = tmp_path / "junk.onnx"
     junk.write_bytes(b"not a model")
-    for path in (junk, tmp_path):
-        assert main(["detector", "eval", "--tiles", "1", "--yolox", "--model", str(path), "--input-size", "64", "64"]) == 2
-        err = [x for x in capsys.readouterr().err.splitlines() if x.strip() and not x.startswith("generating")]
+    for path in (junk, tmp_path, tmp_path / "missing.onnx"):
+        assert main(["detector", "eval", "--tiles", "500", "--yolox", "--model", str(path), "--input-size", "64", "64"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"error: --model {path} (YOLOX): not a loadable ONNX model"), err

@@ -105,6 +105,22 @@ def test_heading_and_altitude_fall_back_to_course_and_bottom_track(tmp_path: Pat
     assert np.abs(seg.altitude - true_alt).max() <= 30.0 / N  # within one sample
 
 
+def test_writers_conventions_for_no_altitude_and_sound_velocity_are_read(tmp_path: Path) -> None:
+    """A negative altitude means none (the bottom is tracked); SoundVelocity 0, half or full speed all read."""
+    record(tmp_path, water_column=True)
+    good = (tmp_path / "sidescan.xtf").read_bytes()
+    P = pyxtf.XTFPingHeader
+    no_alt = _set_every_ping(_set_every_ping(good, P.SensorPrimaryAltitude.offset, "<f", -1.0),
+                             P.SensorAuxAltitude.offset, "<f", -9999.0)
+    path = tmp_path / "no_altitude.xtf"
+    path.write_bytes(no_alt)
+    f = read_xtf(path)
+    assert f.segments[0].altitude_source == "first bottom return" and f.pings_without_altitude == 40
+    for v in (0.0, 750.0, 1500.0):
+        path.write_bytes(_set_every_ping(good, P.SoundVelocity.offset, "<f", v))
+        assert read_xtf(path).pings == 40, v
+
+
 def test_a_range_change_starts_a_new_segment(tmp_path: Path) -> None:
     record(tmp_path, range_change_at=25)
     f = read_xtf(tmp_path / "sidescan.xtf")
@@ -179,6 +195,11 @@ def _set_every_ping(data: bytes, offset: int, fmt: str, value: object, pings: in
     ("SensorPrimaryAltitude", pyxtf.XTFPingHeader.SensorPrimaryAltitude.offset, "<f", float("inf"),
      "SensorPrimaryAltitude is inf"),
     ("SensorDepth", pyxtf.XTFPingHeader.SensorDepth.offset, "<f", -1e30, "SensorDepth"),
+    ("SensorPrimaryAltitude -1e30", pyxtf.XTFPingHeader.SensorPrimaryAltitude.offset, "<f", -1e30,
+     "SensorPrimaryAltitude -1.0000000150474662e+30 m; expected an altitude up to 12000 m"),
+    ("SensorAuxAltitude 1e30", pyxtf.XTFPingHeader.SensorAuxAltitude.offset, "<f", 1e30, "SensorAuxAltitude 1.0000000150474662e+30"),
+    ("SoundVelocity NaN", pyxtf.XTFPingHeader.SoundVelocity.offset, "<f", float("nan"), "SoundVelocity nan m/s; expected 650…850"),
+    ("SoundVelocity 5000", pyxtf.XTFPingHeader.SoundVelocity.offset, "<f", 5000.0, "SoundVelocity 5000.0 m/s"),
     ("SlantRange", 256 + 64 + 2 * N + pyxtf.XTFPingChanHeader.SlantRange.offset, "<f", float("inf"), "slant range inf"),
 ])
 def test_nonsense_ping_fields_are_one_error_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], field: str,
