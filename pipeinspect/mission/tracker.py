@@ -94,7 +94,9 @@ BEARING_TOL = math.radians(15.0)  # how far the directions of confirming detecti
 BEARING_RADIUS = 110.0  # m: the two sides of one steep crossing may lie this far apart
 BEARING_LINE_SLOPE = 0.08  # m of extra line tolerance per m of separation (direction noise)
 SEARCH_EXCLUDE = 12.0  # m: while searching, a detection this close to the pass's track is old pipe
-KNOWN_GATE = 12.0  # m: a detection this close to an inspected pipe's line (navigation drift included) is that pipe
+KNOWN_GATE = 12.0  # m: a detection this close to an inspected pipe's line is that pipe, plus the drift below
+KNOWN_GATE_MAX = 40.0  # m: never wider (PARALLEL_OFFSET: a pipe beside an inspected one this far off is another pipe)
+DRIFT_SPAN_MIN = 200.0  # m submerged between two fixes for their jump to measure the navigation's drift rate
 KNOWN_BEARING = math.radians(25.0)  # … when its direction (if reported) agrees with the line's this well
 CROSSING_ANGLE = math.radians(40.0)  # a detection this far off the tracked direction is another pipe crossing
 CROSSING_MERGE = 40.0  # m: crossings closer than this are one place
@@ -113,21 +115,22 @@ class KnownPipe:
     work_pct: float | None  # battery percent its tracking and inspection used (from the approach's end)
     work_s: float | None  # … and the time they took
     search_s: float | None  # the time the search that found it took
+    # m the navigation frame the line was stored in may have drifted by then (the drift rate × the
+    # distance submerged since the fix before): a later fix resets the vehicle's frame, not the line's.
+    drift_m: float = 0.0
 
     def distance(self, n: float, e: float, bearing: float | None = None) -> float:
-        """Distance of (n, e) to the line; inf when a reported ``bearing`` disagrees with the nearest segment."""
-        best, best_dir = math.inf, 0.0
+        """Distance of (n, e) to the line; with a reported ``bearing``, to its segments running that way
+        (inf when none does). Not the nearest segment's direction alone: beside a bend's vertex the
+        nearest segment may be the other leg."""
+        best = math.inf
         for (an, ae), (bn, be) in zip(self.line, self.line[1:], strict=False):
             dn, de = bn - an, be - ae
             seg = math.hypot(dn, de)
-            if seg < 1e-9:
+            if seg < 1e-9 or (bearing is not None and abs(_axial_diff(bearing, math.atan2(de, dn))) > KNOWN_BEARING):
                 continue
             t = min(max(((n - an) * dn + (e - ae) * de) / seg, 0.0), seg)
-            d = math.hypot(n - an - t * dn / seg, e - ae - t * de / seg)
-            if d < best:
-                best, best_dir = d, math.atan2(de, dn)
-        if bearing is not None and best < math.inf and abs(_axial_diff(bearing, best_dir)) > KNOWN_BEARING:
-            return math.inf
+            best = min(best, math.hypot(n - an - t * dn / seg, e - ae - t * de / seg))
         return best
 
 
@@ -162,6 +165,9 @@ class PipeTracker:
     search_since: float | None = None  # when the search for this pipe began
     work_since: tuple[float, float | None] | None = None  # (time, battery %) when tracking this pipe began
     routes: dict[int, list[tuple[float, float]]] = field(default_factory=dict)  # each pipe's latest inspection route, by its first pass
+    # The navigation's error growth per metre submerged: the vehicle's stated one (its navigation
+    # spec), raised to the largest the GPS fixes measured.
+    drift_rate: float = 0.0
 
     # -- detections ---------------------------------------------------------------------
     def add(self, det: Detection, now: float, searching: bool = False) -> bool:
@@ -202,8 +208,15 @@ class PipeTracker:
         return fresh
 
     def on_known(self, n: float, e: float, bearing: float | None = None) -> bool:
-        """Whether (n, e) lies on an inspected pipe's line (with a matching direction, if reported)."""
-        return any(k.distance(n, e, bearing) <= KNOWN_GATE for k in self.known)
+        """Whether (n, e) lies on an inspected pipe's line (with a matching direction, if reported),
+        within its :meth:`known_gate`."""
+        return any(k.distance(n, e, bearing) <= self.known_gate(k) for k in self.known)
+
+    def known_gate(self, pipe: KnownPipe) -> float:
+        """How far off an inspected pipe's line a detection of it may lie: KNOWN_GATE, plus what the
+        line's frame had drifted when it was stored, plus what the vehicle's frame may have drifted
+        since its last fix (hours of search after an inspection put the old pipe tens of metres off)."""
+        return min(KNOWN_GATE + pipe.drift_m + self.drift_rate * self.distance_since_fix(), KNOWN_GATE_MAX)
 
     def _parallel_neighbour(self, idx: list[int], det: Detection, bearing: float | None) -> bool:
         """A re-sighting that runs parallel to the lost pipe but on a line farther than
@@ -262,7 +275,7 @@ class PipeTracker:
                 work_pct = max(pct0 - battery_pct, 0.0)
             if self.search_since is not None:
                 search_s = t0 - self.search_since
-        pipe = KnownPipe(tuple(line), work_pct, work_s, search_s)
+        pipe = KnownPipe(tuple(line), work_pct, work_s, search_s, self.drift_rate * self.distance_since_fix())
         self.known.append(pipe)
         self.crossings = [c for c in self.crossings if not self.on_known(*c)]  # that other pipe is inspected
         self._next_track()
@@ -634,6 +647,8 @@ class PipeTracker:
         of the fixes on either side, so :meth:`surveyed` gives it in the averaged frame."""
         d0, d1 = self._distance_at(since), self._distance_at(at)
         span = max(d1 - d0, 1e-6)
+        if span >= DRIFT_SPAN_MIN:
+            self.drift_rate = max(self.drift_rate, math.hypot(*jump) / span)
         (r0n, r0e), (r1n, r1e) = self.frame_error, frame_error
         for i, p in enumerate(self.positions):
             if p.t <= since:

@@ -197,7 +197,8 @@ def _eval(args: argparse.Namespace) -> int:
     except SubPipeError as err:  # pixels are decoded during evaluation: a truncated image shows there
         print(f"error: --data {args.data}: {err}", file=sys.stderr)
         return 2
-    keys = ["ap50", "ap10", "recall", "precision", "center_error_m_median", "orientation_error_deg_median",
+    keys = ["ap50", "ap10", "recall", "precision", "center_error_m_median", "cross_error_m_median",
+            "orientation_error_deg_median",
             "orientation_error_deg_p90", "latency_ms_p50"]
     doc = {k: res[k] for k in keys} | {"tiles": res["tiles"], "objects": res["objects"], "bins": res["bins"]}
     if out_dir is not None:

@@ -6,6 +6,9 @@ altitude and metres per ping; one- or two-sided): a box centre → (slant range 
 ping → along track distance), so it is the error of the position a georeferenced detection
 would have. The orientation error is that of the pipe's ground direction the detection gives
 (:func:`pipeinspect.perception.georef.axis_bearing`), against the true one, modulo 180°.
+The cross-pipe error is the part of the centre error across the true pipe: how far the position a
+detection gives lies off the pipe. Where along the pipe a box ends (the tile's edge, the nadir, a
+buried stretch) moves its centre along the pipe, which the mission's track does not mind.
 Tiles without sonar metadata (e.g. SubPipe) get AP/recall/precision only.
 
 AP50 per bin (:data:`BINS`): crossing angle, burial and ground range are properties of each
@@ -20,7 +23,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -56,6 +59,7 @@ class EvalResult:
     # AP at IoU 0.1: was each pipe found at all, wherever its box ends. Other sources label a pipe
     # their own way (one box per fragment where its echo fades, say), which costs IoU, not finding.
     ap10: float | None = None
+    cross_error_m_median: float | None = None  # the centre error across the true pipe (the module docstring)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -153,44 +157,62 @@ def match_at_threshold(
     preds: Sequence[Sequence[Box]], tiles: Sequence[LabeledTile], threshold: float, iou_threshold: float = 0.5,
 ) -> tuple[int, int, int, list[float]]:
     """(TP, FP, FN, centre errors of the TPs in metres) at a score threshold."""
-    tp, fp, fn, errors, _ = _match_at_threshold(preds, tiles, threshold, iou_threshold)
-    return tp, fp, fn, errors
+    m = _match_at_threshold(preds, tiles, threshold, iou_threshold)
+    return m.tp, m.fp, m.fn, m.errors
+
+
+@dataclass
+class _Matches:
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+    errors: list[float] = field(default_factory=list)  # centre errors of the TPs (m)
+    cross: list[float] = field(default_factory=list)  # … their part across the true pipe (m)
+    orient: list[float] = field(default_factory=list)  # orientation errors (degrees)
 
 
 def _match_at_threshold(
     preds: Sequence[Sequence[Box]], tiles: Sequence[LabeledTile], threshold: float, iou_threshold: float = 0.5,
-) -> tuple[int, int, int, list[float], list[float]]:
-    tp = fp = fn = 0
-    errors: list[float] = []
-    orient: list[float] = []
+) -> _Matches:
+    out = _Matches()
     for ps, tile in zip(preds, tiles, strict=True):
         kept = sorted((b for b in ps if b.score >= threshold), key=lambda b: -b.score)
         g = tile.boxes.reshape(-1, 4)
         used = np.zeros(len(g), bool)
         for b in kept:
             if len(g) == 0:
-                fp += 1
+                out.fp += 1
                 continue
             ious = iou_matrix(np.array([[b.x0, b.y0, b.x1, b.y1]]), g)[0]
             ious[used] = -1.0
             m = int(np.argmax(ious))
             if ious[m] >= iou_threshold:
                 used[m] = True
-                tp += 1
+                out.tp += 1
                 if GEOMETRY_KEYS <= tile.meta.keys():
                     shape = (tile.image.shape[0], tile.image.shape[1])
                     p = centre_metres(tile.meta, shape, b.cx, b.cy)
                     gx, gy = (g[m, 0] + g[m, 2]) / 2, (g[m, 1] + g[m, 3]) / 2
                     q = centre_metres(tile.meta, shape, gx, gy)
-                    errors.append(math.hypot(p[0] - q[0], p[1] - q[1]))
+                    out.errors.append(math.hypot(p[0] - q[0], p[1] - q[1]))
                     truth = tile.meta.get("box_rel_bearing")
+                    if truth is not None:
+                        out.cross.append(_across_pipe(p, q, float(truth[m]), _side_sample(tile.meta, shape, gx)[0]))
                     pred = ground_axis(tile.meta, shape, b)
                     if truth is not None and pred is not None:
-                        orient.append(_angle_diff_deg(pred, float(truth[m])))
+                        out.orient.append(_angle_diff_deg(pred, float(truth[m])))
             else:
-                fp += 1
-        fn += int((~used).sum())
-    return tp, fp, fn, errors, orient
+                out.fp += 1
+        out.fn += int((~used).sum())
+    return out
+
+
+def _across_pipe(p: tuple[float, float], q: tuple[float, float], rel_bearing: float, side: str) -> float:
+    """Distance of ``p`` from the pipe through ``q`` (both (ground range, along-track) metres) running
+    ``rel_bearing`` radians clockwise from the track: ground range grows to starboard on that side,
+    to port on the other."""
+    across = math.sin(rel_bearing) * (1.0 if side == "starboard" else -1.0)
+    return abs((p[0] - q[0]) * math.cos(rel_bearing) - (p[1] - q[1]) * across)
 
 
 def _in(value: float, lo: float, hi: float, last: bool) -> bool:
@@ -257,12 +279,13 @@ def evaluate(detector: Detector, tiles: Sequence[LabeledTile], score_threshold: 
         times.append(time.perf_counter() - t0)
     ap, _, _ = average_precision(preds, [t.boxes for t in tiles])
     ap10, _, _ = average_precision(preds, [t.boxes for t in tiles], iou_threshold=0.1)
-    tp, fp, fn, errors, orient = _match_at_threshold(preds, tiles, score_threshold)
+    mt = _match_at_threshold(preds, tiles, score_threshold)
+    orient = mt.orient
     return EvalResult(
         ap50=round(ap, 4),
-        recall=round(tp / max(tp + fn, 1), 4),
-        precision=round(tp / max(tp + fp, 1), 4),
-        center_error_m_median=round(float(np.median(errors)), 3) if errors else None,
+        recall=round(mt.tp / max(mt.tp + mt.fn, 1), 4),
+        precision=round(mt.tp / max(mt.tp + mt.fp, 1), 4),
+        center_error_m_median=round(float(np.median(mt.errors)), 3) if mt.errors else None,
         latency_ms_p50=round(float(np.median(times)) * 1e3, 3) if times else 0.0,
         tiles=len(tiles),
         objects=int(sum(len(t.boxes) for t in tiles)),
@@ -271,6 +294,7 @@ def evaluate(detector: Detector, tiles: Sequence[LabeledTile], score_threshold: 
         orientation_error_deg_p90=round(float(np.percentile(orient, 90)), 2) if orient else None,
         bins=ap_by_bin(preds, tiles),
         ap10=round(ap10, 4),
+        cross_error_m_median=round(float(np.median(mt.cross)), 3) if mt.cross else None,
     )
 
 

@@ -71,6 +71,47 @@ def test_an_inspected_pipe_is_known_and_a_new_one_starts_a_new_track() -> None:
     assert len([p for p in tr.positions if p.fresh]) > first_positions  # the first pipe's positions stay
 
 
+def test_beside_a_bends_vertex_the_inspected_pipe_is_known_by_its_other_leg() -> None:
+    """A detection of the leg after a bend, a few metres from the vertex, lies nearest the leg before
+    it; its direction is the second leg's, and the pipe is still the inspected one."""
+    tr = PipeTracker(Mission())
+    tr.finish_pipe([(0.0, 0.0), (0.0, 100.0), (100.0, 100.0)], now=0.0, battery_pct=None)
+    # 2 m beside the first leg, 6 m from the second leg, running north like the second leg.
+    assert tr.known[0].distance(2.0, 94.0, 0.0) == pytest.approx(6.0)
+    assert tr.on_known(2.0, 94.0, 0.0)
+    # A pipe crossing there (running at 45°) is not the inspected one.
+    assert not tr.on_known(2.0, 94.0, math.radians(45.0))
+
+
+def test_the_known_pipes_gate_widens_with_the_drift_since_the_last_fix() -> None:
+    """The inspected pipe's line was stored in the frame of its inspection; kilometres of search later
+    the vehicle's frame has drifted from it, and the pipe seen again lies that far off its line."""
+    tr = PipeTracker(Mission(), drift_rate=0.005)
+    tr.log_odometry(0.0, 0.0, 0.0, depth=0.0)  # a fix at the surface
+    tr.finish_pipe([(0.0, 0.0), (0.0, 500.0)], now=0.0, battery_pct=None)
+    assert tr.known_gate(tr.known[0]) == pytest.approx(12.0)
+    assert not tr.on_known(20.0, 250.0, math.pi / 2)
+    for k in range(1, 41):  # 4 km submerged: up to 20 m of drift
+        tr.log_odometry(float(k), 0.0, 100.0 * k, depth=10.0)
+    assert tr.known_gate(tr.known[0]) == pytest.approx(32.0)
+    assert tr.on_known(20.0, 250.0, math.pi / 2)
+    for k in range(41, 200):  # never wider than KNOWN_GATE_MAX: a pipe 40 m beside is another one
+        tr.log_odometry(float(k), 0.0, 100.0 * k, depth=10.0)
+    assert tr.known_gate(tr.known[0]) == pytest.approx(40.0)
+    assert not tr.on_known(45.0, 250.0, math.pi / 2)
+
+
+def test_the_fixes_raise_the_drift_rate_to_what_they_measured() -> None:
+    tr = PipeTracker(Mission(), drift_rate=0.001)
+    tr.log_odometry(0.0, 0.0, 0.0, depth=0.0)
+    for k in range(1, 11):
+        tr.log_odometry(float(k), 0.0, 100.0 * k, depth=10.0)
+    tr.apply_fix(since=0.0, at=10.0, jump=(6.0, 8.0))  # 10 m of error after 1 km
+    assert tr.drift_rate == pytest.approx(0.01)
+    tr.apply_fix(since=10.0, at=10.0, jump=(50.0, 0.0))  # no distance between: measures nothing
+    assert tr.drift_rate == pytest.approx(0.01)
+
+
 def test_while_tracking_a_crossing_pipe_does_not_pull_and_is_remembered() -> None:
     tr = PipeTracker(Mission())
     _track_east(tr, n=20)

@@ -24,7 +24,8 @@ from pipeinspect.training.dataset import (
     write_dataset,
 )
 from pipeinspect.training.display import apply_display, draw_display
-from pipeinspect.training.evaluate import centre_metres, ground_axis
+from pipeinspect.training.evaluate import centre_metres, evaluate, ground_axis
+from pipeinspect.training.labels import LabeledTile
 
 CFG = DatasetConfig(tiles=12, seed=5, track_pings=384, window_pings=256, window_stride=128)
 
@@ -140,3 +141,30 @@ def test_display_chains_and_normalisation() -> None:
     tile = make_tile(amp)
     a, b = normalise_tile(tile), normalise_tile(make_tile(amp * 0.4))
     assert np.median(np.abs(a - b)) < 0.1  # a gain ×0.4 hardly changes the detector's input
+
+
+def test_the_cross_pipe_error_counts_only_the_offset_across_the_pipe() -> None:
+    """A pipe running along the track (starboard, 8 m out): a box whose centre is 3 m further along it
+    is 3 m off in centre but on the pipe; one shifted across by a metre is a metre off the pipe."""
+    meta = {"range": 50.0, "samples_per_side": 500, "altitude": 6.0, "window_pings": 256, "m_per_ping": 0.15,
+            "side": "starboard", "box_rel_bearing": [0.0]}
+    tile = LabeledTile("t", np.zeros((256, 256), np.uint8), np.array([[49.2, 0.0, 53.2, 256.0]]), meta)
+    along = Box(49.2, 20.0, 53.2, 256.0, score=0.9)  # its centre 10 rows (1.5 m) further along
+    res = evaluate(_Fixed([[along]]), [tile])
+    assert res.center_error_m_median == pytest.approx(1.5, abs=1e-3)
+    assert res.cross_error_m_median == pytest.approx(0.0, abs=1e-3)
+    # Along-track rows for a pipe crossing at 90° (rel_bearing π/2): the offset along the track is across it.
+    tile90 = LabeledTile("t", tile.image, np.array([[20.0, 100.0, 200.0, 110.0]]), meta | {"box_rel_bearing": [math.pi / 2]})
+    res90 = evaluate(_Fixed([[Box(20.0, 102.0, 200.0, 112.0, score=0.9)]]), [tile90])  # 2 rows later
+    assert res90.cross_error_m_median == pytest.approx(res90.center_error_m_median, abs=1e-3)
+    assert res90.cross_error_m_median == pytest.approx(0.3, abs=1e-3)
+
+
+class _Fixed:
+    """A detector that returns the given boxes, tile by tile."""
+
+    def __init__(self, boxes: list[list[Box]]) -> None:
+        self._boxes = iter(boxes)
+
+    def detect(self, image: np.ndarray) -> list[Box]:
+        return next(self._boxes)

@@ -145,7 +145,7 @@ class Detections2BB(TopicLeaf):
     def read(self) -> None:
         tracker = self.get(keys.TRACKER)
         if tracker is None:
-            tracker = PipeTracker(self.ctx.params)
+            tracker = PipeTracker(self.ctx.params, drift_rate=self.ctx.scenario.vehicle.navigation.drift_fraction)
             self.set(keys.TRACKER, tracker)
         now = self.get(keys.NOW, 0.0)
         phase = self.get(keys.PHASE, keys.Phase.SEARCH)
