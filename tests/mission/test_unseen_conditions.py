@@ -283,6 +283,25 @@ def test_a_route_bend_is_found_once_at_its_vertex() -> None:
     assert _bends(wobble + leg2, 310.0, math.radians(30.0)) == []  # only past ``after``
 
 
+def test_a_bend_the_stored_positions_round_off_is_still_a_bend() -> None:
+    """Random hard site 509: a 35-degree bend whose route turned 28 degrees at its vertex and the rest
+    at the next one, 12 m on: no bend, so the leg after it was neither restarted nor freed from the
+    camera's leash, and 48 m beside it went unimaged (0.948; 1.000 since)."""
+    from pipeinspect.mission.behaviours.actions import _bends
+
+    leg1 = [(0.0, 10.0 * i) for i in range(31)]  # 300 m east
+    turn = math.radians(35.0)
+    mid = (6.0 * math.sin(turn / 2), 300.0 + 6.0 * math.cos(turn / 2))  # half the turn at each of two vertices 6 m apart
+    leg2 = [(mid[0] + 10.0 * i * math.sin(turn), mid[1] + 10.0 * i * math.cos(turn)) for i in range(1, 21)]
+    route = leg1 + [mid] + leg2
+    assert _bends(route, 0.0, math.radians(30.0), rounded=0.0) == []  # each vertex alone turns less than 30
+    found = _bends(route, 0.0, math.radians(30.0))
+    assert len(found) == 1 and found[0] == pytest.approx(300.0, abs=7.0)
+    gentle = leg1 + [(10.0 * i * math.sin(math.radians(20.0)), 300.0 + 10.0 * i * math.cos(math.radians(20.0)))
+                     for i in range(1, 21)]
+    assert _bends(gentle, 0.0, math.radians(30.0)) == []  # a 20-degree turn is none, however it is measured
+
+
 @pytest.mark.slow  # detector in the loop over a whole mission: about a minute of CPU
 def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp_path: Path) -> None:
     """A random three-leg site at 0.8 % drift, detector in the loop: the route's first leg lay

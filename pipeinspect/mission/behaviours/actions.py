@@ -1109,9 +1109,12 @@ def _normal_at(route: Sequence[tuple[float, float]], arc: float) -> tuple[float,
     return (-ue, un)
 
 
-def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chord: float = 15.0) -> list[float]:
+def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chord: float = 15.0,
+           rounded: float = 10.0) -> list[float]:
     """Arc lengths past ``after`` of the route's bends: the vertex turning most in each run of
-    vertices whose ``chord`` before and after differ by more than ``turn`` (rad)."""
+    vertices whose ``chord`` before and after differ by more than ``turn`` (rad) — next to the
+    vertex, or ``rounded`` metres either side of it (stored positions round a bend off over a
+    few vertices: each turns less than the bend, the chords beyond them turn all of it)."""
     arcs, arc = [], 0.0
     for p, q in zip(route, route[1:], strict=False):
         arc += math.dist(p, q)
@@ -1120,8 +1123,9 @@ def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chor
     for a in arcs[:-1]:
         if a <= after + chord:
             continue
-        t = _turn(route, a - chord, a + chord, chord)
-        if t <= turn:
+        t = _turn(route, a - chord, a + chord, chord)  # (which vertex of a run is the bend: the one turning most itself)
+        wide = a - chord - rounded >= 0.0 and a + chord + rounded <= arcs[-1]
+        if max(t, _turn(route, a - chord - rounded, a + chord + rounded, chord) if wide else 0.0) <= turn:
             continue
         if out and a - out[-1][0] <= 2.0 * chord:
             if t > out[-1][1]:
