@@ -210,7 +210,8 @@ def test_a_pass_that_began_beside_the_pipe_starts_again_on_the_corrected_line(tm
     sc = load_scenario(path, mission=True)
     opts = RunOptions(seed=1, out=tmp_path, perception="oracle", images=False, progress=False, plots=False)
     m = MissionRun(sc, opts, path.parent).run()
-    assert [p["restarts"] for p in m["inspection_passes"]] == [1]
+    # Once at the first end; a second time where the corrections early in a leg add up (0.9934 → 0.9995).
+    assert len(m["inspection_passes"]) == 1 and 1 <= m["inspection_passes"][0]["restarts"] <= 2
     assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
     assert m["outcome"] == "completed"
 
@@ -270,6 +271,28 @@ def test_both_sides_of_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
     assert sum(p["turnabouts"] for p in m["inspection_passes"]) == 1
+
+
+@pytest.mark.slow  # a whole mission, 2 h simulated: ~10 s
+def test_a_leg_flown_again_on_the_side_scans_correction_is_flown_again_on_the_cameras(tmp_path: Path) -> None:
+    """Random hard site 511 (a 94-degree bend at 0.6 % drift): past the turnabout the side-scan moved
+    the next leg 2 m and it was flown again, but the pipe lay 3 m further; the camera found it 12 m
+    into the leg after three small corrections, none large enough alone, and the leg was not flown
+    again a second time: 9 m unimaged (0.978; 0.999 since)."""
+    sc = scenario(
+        origin={"lat": -36.48701907353636, "lon": 153.75715996867632},
+        seabed={"kind": "constant", "depth": 59.9},
+        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [70.3, -200.4], [191.3, -149.3]], "diameter": 0.46}],
+        survey_area={"north": 175.5, "east": -405.3, "bearing": 58.6, "length": 374.3, "width": 481.1},
+        current={"north": -0.096, "east": 0.059},
+        vehicle={"start": [144.3, -456.5], "start_heading": 58.6,
+                 "navigation": {"drift_fraction": 0.006, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
+    )
+    m = run(sc, tmp_path, seed=1)
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
+    assert sum(p["restarts"] for p in m["inspection_passes"]) >= 2
 
 
 def test_a_route_bend_is_found_once_at_its_vertex() -> None:

@@ -666,6 +666,7 @@ class InspectSegments(ManeuverLeaf):
     BEND_CONFIRM = 20.0  # m past a bend before a camera sighting confirms the new leg's line
     RESTART_OFFSET = 1.8  # m: a leg's first correction this large, made within RESTART_WITHIN of its start, …
     RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the leg's first metres: fly them again
+    RESTART_MOVED = 2.4  # m: so do corrections adding up to this (the camera's half-width) within RESTART_WITHIN
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
@@ -698,7 +699,9 @@ class InspectSegments(ManeuverLeaf):
         self._progress = 0.0  # m along the route flown so far
         self._lead_in = 0.0
         self._pass: InspectionPass | None = None
-        self._restarted: list[tuple[float, float]] = []  # the (unshifted) leg starts flown again
+        # the (unshifted) leg starts flown again, and whether the camera saw the correction that did it
+        self._restarted: list[tuple[tuple[float, float], bool]] = []
+        self._leg_base: tuple[float, float, float] | None = None  # (leg's arc, the shift when its corrections began)
         self._leg_starts: list[float] = [0.0]
         self._leg_behind: list[tuple[float, float]] = []  # after a turnabout: the leg before the bend
         self._corrected_at = -math.inf
@@ -846,6 +849,7 @@ class InspectSegments(ManeuverLeaf):
         self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
         self._corrected_at = -math.inf
+        self._leg_base = None
         self._camera_progress = self._straight_from = 0.0
         if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
             self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
@@ -957,22 +961,31 @@ class InspectSegments(ManeuverLeaf):
             dn, de = shift[0] - cam[0], shift[1] - cam[1]
             scale = min(1.0, self.SONAR_LEASH / max(math.hypot(dn, de), 1e-9))
             shift = (cam[0] + scale * dn, cam[1] + scale * de)
-        self._shift = shift
         leg = max(a for a in self._leg_starts if a <= max(self._progress, self._lead_in))
+        if self._leg_base is None or self._leg_base[0] != leg:
+            self._leg_base = (leg, *self._shift)
+        self._shift = shift
         first_on_leg, self._corrected_at = self._corrected_at < leg, self._progress
         # Within RESTART_WITHIN of the leg's start, or anywhere before the camera saw the pipe on
         # this leg (a sweep that fell just short, a side-scan line that came late): the metres
-        # from the leg's start were all flown beside the pipe.
+        # from the leg's start were all flown beside the pipe. So they were when several smaller
+        # corrections early in the leg add up to RESTART_MOVED (a first one made near the bend, on
+        # the other leg's pipe, then the side-scan's).
         unseen = self._camera_progress < leg
-        if first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and (
-                self._progress - leg <= self.RESTART_WITHIN or unseen):
+        early = self._progress - leg <= self.RESTART_WITHIN
+        moved = math.hypot(shift[0] - self._leg_base[1], shift[1] - self._leg_base[2])
+        if (first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and (early or unseen)) or (
+                early and moved >= self.RESTART_MOVED):
             start = _remaining(self._planned, leg)[0]
+            by_camera = self.now() - self._camera_at <= self.CAMERA_FRESH
+            # A leg flown again on the side-scan's correction may be flown once more on the camera's.
             if self._pass is not None and self._pass.restarts < self.MAX_RESTARTS and not any(
-                    math.dist(start, done) < self.RESTART_WITHIN for done in self._restarted):
+                    math.dist(start, done) < self.RESTART_WITHIN and (seen or not by_camera)
+                    for done, seen in self._restarted):
                 # The leg's first metres lay beside the pipe, out of the camera's view (the
                 # navigation drifted since they were stored; after a bend, by another error than
                 # the last leg's): fly them again on the corrected line.
-                self._restarted.append(start)
+                self._restarted.append((start, by_camera))
                 self._pass.restarts += 1
                 if leg <= self._lead_in:
                     self._pass.started_at = None
