@@ -280,7 +280,6 @@ def evaluate(detector: Detector, tiles: Sequence[LabeledTile], score_threshold: 
     ap, _, _ = average_precision(preds, [t.boxes for t in tiles])
     ap10, _, _ = average_precision(preds, [t.boxes for t in tiles], iou_threshold=0.1)
     mt = _match_at_threshold(preds, tiles, score_threshold)
-    orient = mt.orient
     return EvalResult(
         ap50=round(ap, 4),
         recall=round(mt.tp / max(mt.tp + mt.fn, 1), 4),
@@ -290,8 +289,8 @@ def evaluate(detector: Detector, tiles: Sequence[LabeledTile], score_threshold: 
         tiles=len(tiles),
         objects=int(sum(len(t.boxes) for t in tiles)),
         score_threshold=score_threshold,
-        orientation_error_deg_median=round(float(np.median(orient)), 2) if orient else None,
-        orientation_error_deg_p90=round(float(np.percentile(orient, 90)), 2) if orient else None,
+        orientation_error_deg_median=round(float(np.median(mt.orient)), 2) if mt.orient else None,
+        orientation_error_deg_p90=round(float(np.percentile(mt.orient, 90)), 2) if mt.orient else None,
         bins=ap_by_bin(preds, tiles),
         ap10=round(ap10, 4),
         cross_error_m_median=round(float(np.median(mt.cross)), 3) if mt.cross else None,
