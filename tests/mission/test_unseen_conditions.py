@@ -295,6 +295,40 @@ def test_a_leg_flown_again_on_the_side_scans_correction_is_flown_again_on_the_ca
     assert sum(p["restarts"] for p in m["inspection_passes"]) >= 2
 
 
+@pytest.mark.slow  # a whole mission, 2.5 h simulated: ~10 s
+def test_the_camera_does_not_sweep_off_the_line_where_a_buried_pipe_comes_out(tmp_path: Path) -> None:
+    """Random hard site 517 (a 29 m buried stretch between two sharp bends): one stray survey return
+    on the buried stretch made it look like exposed pipe the camera had lost, so the camera swept
+    across the route from the middle of it and was 3-5 m off the line just where the pipe came out:
+    17 m unimaged (0.975; 0.998 since)."""
+    sc = scenario(
+        origin={"lat": -8.067321676592655, "lon": 96.18430850243374},
+        seabed={"kind": "constant", "depth": 42.9},
+        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [114.5, 165.9], [209.6, 66.7], [-65.2, -61.5]],
+                    "diameter": 0.54, "buried": [{"start": 130.2, "end": 159.5, "burial": 1.0}]}],
+        survey_area={"north": -170.0, "east": -195.1, "bearing": 6.9, "length": 528.2, "width": 444.2},
+        current={"north": 0.13, "east": 0.058},
+        vehicle={"start": [-229.5, -202.3], "start_heading": 6.9,
+                 "navigation": {"drift_fraction": 0.003, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
+    )
+    m = run(sc, tmp_path, seed=1)
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
+
+
+def test_a_lone_position_on_a_buried_stretch_is_no_sign_the_pipe_shows_there() -> None:
+    from pipeinspect.mission.behaviours.actions import _support
+
+    route = [(0.0, 10.0 * i) for i in range(11)]  # 100 m east
+    stray = [(0.5, 50.0)]  # one return in the middle of a buried stretch
+    pipe = [(0.0, float(e)) for e in range(0, 30, 2)] + [(0.0, float(e)) for e in range(72, 101, 2)]
+    support = _support(route, pipe + stray, 5.0, 8.0)
+    assert support is not None and not any(support[8:13])  # 40-60 m: nothing but the stray
+    assert all(support[:6]) and all(support[15:])
+    assert all(_support(route, pipe + stray + [(-0.5, 52.0)], 5.0, 8.0)[9:12])  # two returns: the pipe shows
+
+
 def test_a_route_bend_is_found_once_at_its_vertex() -> None:
     from pipeinspect.mission.behaviours.actions import _bends
 

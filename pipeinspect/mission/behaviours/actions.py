@@ -1092,14 +1092,16 @@ def _project(route: Sequence[tuple[float, float]], p: tuple[float, float],
 
 def _support(route: Sequence[tuple[float, float]], positions: Sequence[tuple[float, float]] | None,
              step: float, radius: float) -> list[bool] | None:
-    """Per ``step`` metres of ``route``: is a position within ``radius``? (None without positions.)"""
+    """Per ``step`` metres of ``route``: are two positions within ``radius``? (None without positions.)
+    One alone is no sign that the pipe shows there: a stray return from a buried stretch made one
+    look like exposed pipe, and the camera swept across it, off the line where the pipe came out."""
     if not positions:
         return None
     pts = np.asarray(positions, dtype=float)
     out = []
     for k in range(int(_length(route) // step) + 1):
         n, e = _remaining(route, k * step)[0]
-        out.append(bool(np.min(np.hypot(pts[:, 0] - n, pts[:, 1] - e)) <= radius))
+        out.append(int(np.count_nonzero(np.hypot(pts[:, 0] - n, pts[:, 1] - e) <= radius)) >= 2)
     return out
 
 
