@@ -370,12 +370,12 @@ def subpipe_section(tmp: Path, rng: random.Random) -> Section:
     def img_dir(d: Path) -> None:
         (d / img).unlink()
         (d / img).mkdir()
-    variant("image is a folder", img_dir, True)
+    variant("image is a folder", img_dir)
 
     def img_loop(d: Path) -> None:
         (d / img).unlink()
         (d / img).symlink_to(d / img)
-    variant("image symlink loop", img_loop, True)
+    variant("image symlink loop", img_loop)
     variant("Image/ is a file", lambda d: (shutil.rmtree(d / hf / "Image"), (d / hf / "Image").write_text("x")))
     variant("Image/ empty", lambda d: [p.unlink() for p in (d / hf / "Image").iterdir()])
     for name, text in [("NaN", "0 nan 0.5 0.1 0.1"), ("inf", "0 0.5 inf 0.1 0.1"), ("negative", "0 -0.5 0.5 0.1 0.1"),
@@ -524,8 +524,8 @@ def xtf_section(tmp: Path, rng: random.Random) -> Section:
         add(f"{name} NaN (ping 7 only)", every_ping(off, fmt, NAN, range(7, 8)))
     for name, off in [("heading", P.SensorHeading.offset), ("altitude", P.SensorPrimaryAltitude.offset),
                       ("depth", P.SensorDepth.offset), ("sound velocity", P.SoundVelocity.offset)]:
-        for v in (NAN, INF, -1e30):  # -1e30: no altitude, depth or speed of sound (a heading is taken mod 360)
-            add(f"{name} {v}", every_ping(off, "<f", v), None if v == -1e30 and name == "heading" else False)
+        for v in (NAN, INF, -1e30):  # -1e30: no altitude, depth, heading or speed of sound
+            add(f"{name} {v}", every_ping(off, "<f", v), False)
         add(f"{name} NaN (ping 9 only)", every_ping(off, "<f", NAN, range(9, 10)))
     for name, off, fmt, v in [("month 13", P.Month.offset, "<B", 13), ("month 0", P.Month.offset, "<B", 0),
                               ("day 0", P.Day.offset, "<B", 0), ("day 40", P.Day.offset, "<B", 40),

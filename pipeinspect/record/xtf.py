@@ -19,7 +19,8 @@ lat/lon navigation → :class:`XtfSegment` s of consecutive pings with the same 
 sample count (a sonar's range setting can change mid-file), near → far on both sides. Missing
 heading falls back to the gyro, then the course over ground; missing altitude (0 or negative, as
 writers mark it) to the first bottom return tracked in the data. Values no vehicle or water gives (an
-altitude or depth beyond 12 km, a SoundVelocity outside 650…850 or 1300…1700 m/s) are refused.
+altitude or depth beyond 12 km, a heading outside −360…720°, a SoundVelocity outside 650…850 or
+1300…1700 m/s) are refused.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ KNOTS = 1.0 / 0.514444
 NAV_KEEP = 4096  # poses kept for interpolation (~200 s at 20 steps/s)
 MAX_SLANT = 20_000.0  # m: no side-scan sonar reaches further
 MAX_DEPTH = 12_000.0  # m: deeper than any ocean
+HEADING_RANGE = (-360.0, 720.0)  # degrees a writer may store a heading in (-180…180, 0…360, unwrapped a turn)
 MAX_WEIGHT = 32  # |channel Weight| read: samples are scaled by 2^-Weight
 NAV_FIELDS = ("SensorHeading", "ShipGyro", "SensorDepth", "SensorPrimaryAltitude", "SensorAuxAltitude",
               "SensorPitch", "SensorRoll")  # a ping's navigation besides its position: finite where given
@@ -371,6 +373,11 @@ def read_xtf(path: str | Path) -> XtfFile:
             if not abs(float(getattr(ping, name))) <= MAX_DEPTH:
                 raise XtfError(f"{path}: ping {k}: {name} {float(getattr(ping, name))} m; expected an altitude up to "
                                f"{MAX_DEPTH:g} m, or 0 or a negative value down to -{MAX_DEPTH:g} for none")
+        for name in ("SensorHeading", "ShipGyro"):
+            h = float(getattr(ping, name))
+            if not HEADING_RANGE[0] <= h <= HEADING_RANGE[1]:  # wrapped into 0…360 it would read as a heading
+                raise XtfError(f"{path}: ping {k}: {name} {h}°; expected a heading in degrees "
+                               f"({HEADING_RANGE[0]:g}…{HEADING_RANGE[1]:g})")
         _check_sound_velocity(float(ping.SoundVelocity), path, k)
         slant = float(ch_s.SlantRange or ch_p.SlantRange)
         if not 0.0 < slant <= MAX_SLANT:

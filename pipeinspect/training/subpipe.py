@@ -294,7 +294,10 @@ def read_subpipe(
             problems.append(f"{folder}: no labels: neither YOLO_Annotation/<ts>.txt nor "
                             "COCO_Annotation/coco_format.json beside Image/")
             continue
-        paths = sorted(p for p in image_dir.iterdir() if p.suffix.lower() in IMAGE_EXTS and p.is_file())
+        named = sorted(p for p in image_dir.iterdir() if p.suffix.lower() in IMAGE_EXTS)
+        # an image's name on a link loop or a folder: skipped, its labels would go unread without a word
+        problems.extend(f"{p}: {entry_kind(p)}, not an image file (expected {LAYOUT})" for p in named if not p.is_file())
+        paths = [p for p in named if p.is_file()]
         if not paths:
             problems.append(f"{image_dir}: no .pbm images")
             continue

@@ -121,6 +121,15 @@ def test_every_loader_problem_is_collected(tmp_path: Path) -> None:
     assert any(re.search(r"1000\.txt:2: expected 'class cx cy w h'", p) for p in problems)
     assert any("1001.pbm: not a netpbm grey/bit image" in p for p in problems)
     assert any("Chunk2/SSS_HF_images: no Image/ folder" in p for p in problems)
+    (hf / "Image" / "1001.pbm").unlink()
+    (hf / "Image" / "1001.pbm").symlink_to(hf / "Image" / "1001.pbm")  # an image's name on a link loop
+    (hf / "Image" / "1002.pbm").mkdir()  # … and on a folder
+    with pytest.raises(SubPipeError) as info:
+        read_subpipe(tmp_path)
+    assert any("1001.pbm: a symlink loop, not an image file" in p for p in info.value.problems)
+    assert any("1002.pbm: a folder, not an image file" in p for p in info.value.problems)
+    (hf / "Image" / "1001.pbm").unlink()
+    (hf / "Image" / "1002.pbm").rmdir()
     (tmp_path / "other").mkdir()
     loop = tmp_path / "other/Chunk3/SSS_HF_images"  # a link to itself is no folder, but not nothing either
     loop.parent.mkdir()

@@ -200,6 +200,8 @@ def _set_every_ping(data: bytes, offset: int, fmt: str, value: object, pings: in
     ("SensorAuxAltitude 1e30", pyxtf.XTFPingHeader.SensorAuxAltitude.offset, "<f", 1e30, "SensorAuxAltitude 1.0000000150474662e+30"),
     ("SoundVelocity NaN", pyxtf.XTFPingHeader.SoundVelocity.offset, "<f", float("nan"), "SoundVelocity nan m/s; expected 650…850"),
     ("SoundVelocity 5000", pyxtf.XTFPingHeader.SoundVelocity.offset, "<f", 5000.0, "SoundVelocity 5000.0 m/s"),
+    ("SensorHeading -1e30", pyxtf.XTFPingHeader.SensorHeading.offset, "<f", -1e30, "SensorHeading -1.0000000150474662e+30°"),
+    ("ShipGyro 1000", pyxtf.XTFPingHeader.ShipGyro.offset, "<f", 1000.0, "ShipGyro 1000.0°; expected a heading"),
     ("SlantRange", 256 + 64 + 2 * N + pyxtf.XTFPingChanHeader.SlantRange.offset, "<f", float("inf"), "slant range inf"),
 ])
 def test_nonsense_ping_fields_are_one_error_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], field: str,
