@@ -198,8 +198,7 @@ def _eval(args: argparse.Namespace) -> int:
         print(f"error: --data {args.data}: {err}", file=sys.stderr)
         return 2
     keys = ["ap50", "ap10", "recall", "precision", "center_error_m_median", "cross_error_m_median",
-            "orientation_error_deg_median",
-            "orientation_error_deg_p90", "latency_ms_p50"]
+            "orientation_error_deg_median", "orientation_error_deg_p90", "latency_ms_p50"]
     doc = {k: res[k] for k in keys} | {"tiles": res["tiles"], "objects": res["objects"], "bins": res["bins"]}
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

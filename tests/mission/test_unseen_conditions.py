@@ -32,6 +32,24 @@ def scenario(**fields: Any) -> Any:
     return scenario_from_dict(data)
 
 
+def random_site(latlon: tuple[float, float], depth: float, pipe: dict[str, Any], area: tuple[float, ...],
+                current: tuple[float, float], start: tuple[float, float], drift: float, **mission: Any) -> Any:
+    """A site as ``scripts/random_sites.py`` wrote it: the fields it draws given, the ones it fixes as it
+    fixes them (flat seabed, rows 80 m apart, the vehicle heading along the rows). ``area`` is (north,
+    east, bearing, length, width)."""
+    north, east, bearing, length, width = area
+    return scenario(
+        origin={"lat": latlon[0], "lon": latlon[1]},
+        seabed={"kind": "constant", "depth": depth},
+        pipelines=[{"name": "pipe", **pipe}],
+        survey_area={"north": north, "east": east, "bearing": bearing, "length": length, "width": width},
+        current={"north": current[0], "east": current[1]},
+        vehicle={"start": list(start), "start_heading": bearing,
+                 "navigation": {"drift_fraction": drift, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0, **mission},
+    )
+
+
 def run(sc: Any, out: Path, seed: int = 1, max_time: float | None = None) -> dict[str, Any]:
     opts = RunOptions(seed=seed, out=out, perception="oracle", images=False, progress=False, plots=False,
                       max_time=max_time)
@@ -224,16 +242,9 @@ def test_past_a_bend_the_inspection_finds_the_next_leg_with_the_side_scan(tmp_pa
     near nadir said "on the line", and the camera's sighting at the bend leashed the side-scan
     to the old leg's line: the leg's first 49 m went unimaged (0.91). Now those returns are not
     measured, the leash is off past the bend, and the leg's first metres are flown again."""
-    sc = scenario(
-        origin={"lat": -9.47976175310658, "lon": 165.20577418477518},
-        seabed={"kind": "constant", "depth": 54.9},
-        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [-12.7, 242.2], [290.4, 283.6]], "diameter": 0.62}],
-        survey_area={"north": -103.2, "east": -134.8, "bearing": 7.6, "length": 565.2, "width": 483.0},
-        current={"north": 0.024, "east": 0.203},
-        vehicle={"start": [-162.6, -142.6], "start_heading": 7.6,
-                 "navigation": {"drift_fraction": 0.005, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
-    )
+    sc = random_site((-9.47976175310658, 165.20577418477518), 54.9,
+                     {"points": [[0.0, 0.0], [-12.7, 242.2], [290.4, 283.6]], "diameter": 0.62},
+                     (-103.2, -134.8, 7.6, 565.2, 483.0), (0.024, 0.203), (-162.6, -142.6), 0.005)
     m = run(sc, tmp_path, seed=1)
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
@@ -256,17 +267,10 @@ def test_a_sharp_bend_is_flown_past_and_come_back_to() -> None:
 def test_both_sides_of_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
     """Random hard site 112 (an 84-degree bend at 0.6 % drift): turned on the route, the bend was
     cut, 3-4 m inside the corner, and the pipe's 16 m around it were never imaged (0.951)."""
-    sc = scenario(
-        origin={"lat": 2.1701564374329436, "lon": 116.48311153636308},
-        seabed={"kind": "constant", "depth": 51.8},
-        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [148.7, -177.8], [62.2, -268.2]], "diameter": 0.7,
-                    "buried": [{"start": 182.4, "end": 199.6, "burial": 1.0}]}],
-        survey_area={"north": 327.0, "east": -279.0, "bearing": 114.6, "length": 509.8, "width": 356.2},
-        current={"north": 0.282, "east": -0.095},
-        vehicle={"start": [351.9, -333.6], "start_heading": 114.6,
-                 "navigation": {"drift_fraction": 0.006, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0, "pipelines": "first"},
-    )
+    sc = random_site((2.1701564374329436, 116.48311153636308), 51.8,
+                     {"points": [[0.0, 0.0], [148.7, -177.8], [62.2, -268.2]], "diameter": 0.7,
+                      "buried": [{"start": 182.4, "end": 199.6, "burial": 1.0}]},
+                     (327.0, -279.0, 114.6, 509.8, 356.2), (0.282, -0.095), (351.9, -333.6), 0.006, pipelines="first")
     m = run(sc, tmp_path, seed=1)
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
@@ -279,16 +283,9 @@ def test_a_leg_flown_again_on_the_side_scans_correction_is_flown_again_on_the_ca
     the next leg 2 m and it was flown again, but the pipe lay 3 m further; the camera found it 12 m
     into the leg after three small corrections, none large enough alone, and the leg was not flown
     again a second time: 9 m unimaged (0.978; 0.999 since)."""
-    sc = scenario(
-        origin={"lat": -36.48701907353636, "lon": 153.75715996867632},
-        seabed={"kind": "constant", "depth": 59.9},
-        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [70.3, -200.4], [191.3, -149.3]], "diameter": 0.46}],
-        survey_area={"north": 175.5, "east": -405.3, "bearing": 58.6, "length": 374.3, "width": 481.1},
-        current={"north": -0.096, "east": 0.059},
-        vehicle={"start": [144.3, -456.5], "start_heading": 58.6,
-                 "navigation": {"drift_fraction": 0.006, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
-    )
+    sc = random_site((-36.48701907353636, 153.75715996867632), 59.9,
+                     {"points": [[0.0, 0.0], [70.3, -200.4], [191.3, -149.3]], "diameter": 0.46},
+                     (175.5, -405.3, 58.6, 374.3, 481.1), (-0.096, 0.059), (144.3, -456.5), 0.006)
     m = run(sc, tmp_path, seed=1)
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
@@ -301,17 +298,10 @@ def test_the_camera_does_not_sweep_off_the_line_where_a_buried_pipe_comes_out(tm
     on the buried stretch made it look like exposed pipe the camera had lost, so the camera swept
     across the route from the middle of it and was 3-5 m off the line just where the pipe came out:
     17 m unimaged (0.975; 0.998 since)."""
-    sc = scenario(
-        origin={"lat": -8.067321676592655, "lon": 96.18430850243374},
-        seabed={"kind": "constant", "depth": 42.9},
-        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [114.5, 165.9], [209.6, 66.7], [-65.2, -61.5]],
-                    "diameter": 0.54, "buried": [{"start": 130.2, "end": 159.5, "burial": 1.0}]}],
-        survey_area={"north": -170.0, "east": -195.1, "bearing": 6.9, "length": 528.2, "width": 444.2},
-        current={"north": 0.13, "east": 0.058},
-        vehicle={"start": [-229.5, -202.3], "start_heading": 6.9,
-                 "navigation": {"drift_fraction": 0.003, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0},
-    )
+    sc = random_site((-8.067321676592655, 96.18430850243374), 42.9,
+                     {"points": [[0.0, 0.0], [114.5, 165.9], [209.6, 66.7], [-65.2, -61.5]], "diameter": 0.54,
+                      "buried": [{"start": 130.2, "end": 159.5, "burial": 1.0}]},
+                     (-170.0, -195.1, 6.9, 528.2, 444.2), (0.13, 0.058), (-229.5, -202.3), 0.003)
     m = run(sc, tmp_path, seed=1)
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
@@ -366,19 +356,11 @@ def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp
     close to the track (near nadir): 158 m of pipe went unimaged (0.75). The pass now sweeps the
     camera across the route where it lost sight of the pipe on a stretch the side-scan had
     stored positions for, and finds it."""
-    sc = scenario(
-        origin={"lat": -1.0143741921220197, "lon": -59.60574010260869},
-        seabed={"kind": "constant", "depth": 52.1},
-        pipelines=[{"name": "pipe", "points": [[0.0, 0.0], [126.3, 134.7], [430.5, 158.6], [693.1, 282.0]],
-                    "diameter": 0.98}],
-        survey_area={"north": 272.7, "east": -392.1, "bearing": 49.4, "length": 905.4, "width": 582.3},
-        current={"north": 0.062, "east": 0.016},
-        vehicle={"start": [233.6, -437.7], "start_heading": 49.4,
-                 "navigation": {"drift_fraction": 0.008, "random_walk": 0.01, "gps_sigma": 1.0}},
-        # first: the sweep is in the one inspection; with the default (all) the detector would
-        # survey the rest of the box after it, three times the CPU (175 s against 55 s)
-        mission={"survey_hstep": 80.0, "max_mission_time": 30000.0, "pipelines": "first"},
-    )
+    # pipelines first: the sweep is in the one inspection; with the default (all) the detector would
+    # survey the rest of the box after it, three times the CPU (175 s against 55 s)
+    sc = random_site((-1.0143741921220197, -59.60574010260869), 52.1,
+                     {"points": [[0.0, 0.0], [126.3, 134.7], [430.5, 158.6], [693.1, 282.0]], "diameter": 0.98},
+                     (272.7, -392.1, 49.4, 905.4, 582.3), (0.062, 0.016), (233.6, -437.7), 0.008, pipelines="first")
     opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
     m = MissionRun(sc, opts).run()
     assert m["outcome"] == "completed"
