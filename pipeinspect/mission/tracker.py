@@ -699,7 +699,7 @@ class PipeTracker:
             raw = np.array([(p.north, p.east) for p in pos], dtype=float)
             near = np.zeros(len(pos), dtype=bool)
             for route in self.routes.values():
-                near |= _near_polyline(raw, np.asarray(route, dtype=float).reshape(-1, 2), OFF_ROUTE)
+                near |= near_polyline(raw, np.asarray(route, dtype=float).reshape(-1, 2), OFF_ROUTE)
             unrouted = self.pipe_first_pass not in self.routes  # the current pipe's route is not planned yet
             keep &= near | inspected | np.array([unrouted and p.pass_index >= self.pipe_first_pass for p in pos])
         return [p for p, k in zip(pos, keep, strict=True) if k]
@@ -929,14 +929,14 @@ def _bend_vertices(chain: NDArray, spacing: float, legs: int = 4) -> NDArray:
         a, b = chain[j], chain[j + 1]
         gap = math.dist(a, b)
         if gap > 1.5 * spacing and j + 1 >= legs and j + 1 + legs <= len(chain):
-            x = _leg_intersection(chain[j + 1 - legs: j + 1], chain[j + 1: j + 1 + legs], gap)
+            x = leg_intersection(chain[j + 1 - legs: j + 1], chain[j + 1: j + 1 + legs], gap)
             if x is not None:
                 out.append(x)
         out.append(b)
     return np.asarray(out)
 
 
-def _leg_intersection(before: NDArray, after: NDArray, gap: float) -> NDArray | None:
+def leg_intersection(before: NDArray, after: NDArray, gap: float) -> NDArray | None:
     """Where the line through ``before`` (ending at its last point) meets the line through
     ``after`` (starting at its first), when they turn by more than BEND_ANGLE and meet within
     ``gap`` of both ends; else None."""
@@ -974,7 +974,7 @@ def _off_line(p: NDArray, a: NDArray, b: NDArray) -> float:
     return abs(float(d[0] * (p[1] - a[1]) - d[1] * (p[0] - a[0]))) / n
 
 
-def _near_polyline(pts: NDArray, line: NDArray, within: float) -> NDArray:
+def near_polyline(pts: NDArray, line: NDArray, within: float) -> NDArray:
     """Which of ``pts`` lie within ``within`` of the polyline ``line`` (a single point: of it; none: nothing)."""
     if len(line) == 0:
         return np.zeros(len(pts), dtype=bool)

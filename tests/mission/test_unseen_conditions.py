@@ -263,6 +263,56 @@ def test_a_sharp_bend_is_flown_past_and_come_back_to() -> None:
     assert _until_turnabout(gentle, 0.0, math.radians(45.0), 12.0) == (gentle, [])
 
 
+def test_a_sharp_bends_corner_is_put_where_the_stored_legs_meet() -> None:
+    """Random hard sites 500, 516 and 517 with the detector in the loop: the route rounded each sharp
+    bend off (its clusters near the corner held positions of both legs), 4-6 m inside it. The leg
+    was flown on past that rounded corner, the next leg begun from it, and 13-58 m on either side
+    went unimaged (0.920, 0.973, 0.976; 0.985, 1.000, 0.986 since). Now both legs run straight to
+    where the lines of their stored positions meet."""
+    from pipeinspect.mission.behaviours.actions import _until_turnabout
+
+    rng = np.random.default_rng(3)
+    turn = math.radians(110.0)
+    leg2_dir = (math.sin(turn), math.cos(turn))  # east, then 110 degrees to the left
+    true_leg1 = [(0.0, float(e)) for e in np.arange(0.0, 300.0, 1.0)]
+    true_leg2 = [(s * leg2_dir[0], 300.0 + s * leg2_dir[1]) for s in np.arange(1.0, 200.0, 1.0)]
+    positions = [(n + rng.normal(0, 0.5), e + rng.normal(0, 0.5)) for n, e in true_leg1 + true_leg2]
+    cut = 6.0  # the route's corner lies 6 m back along the first leg, 3 m inside it
+    route = [(0.0, 10.0 * i) for i in range(29)] + [(3.0, 300.0 - cut)]
+    route += [(s * leg2_dir[0], 300.0 + s * leg2_dir[1]) for s in np.arange(15.0, 200.0, 10.0)]
+    head, rest = _until_turnabout(route, 0.0, math.radians(45.0), 20.0, positions=positions)
+    corner = head[-2]
+    assert math.dist(corner, (0.0, 300.0)) < 1.0, corner
+    assert head[-1][0] == pytest.approx(0.0, abs=1.0) and head[-1][1] == pytest.approx(320.0, abs=1.0)  # on along leg 1
+    assert rest[0] == corner
+    heading = math.atan2(rest[1][1] - rest[0][1], rest[1][0] - rest[0][0])
+    assert abs(heading - math.atan2(leg2_dir[1], leg2_dir[0])) < math.radians(3.0)  # the lead-in along leg 2
+    # Without stored positions (or none near the legs) the rounded corner stands.
+    for stored in (None, [(500.0, 500.0)] * 10):
+        head, rest = _until_turnabout(route, 0.0, math.radians(45.0), 20.0, positions=stored)
+        assert head[-2] == (3.0, 294.0) and rest[0] == (3.0, 294.0)
+
+
+def test_a_leg_whose_pipe_the_camera_first_saw_far_into_it_counts_as_flown_beside_it() -> None:
+    """Random hard site 500 with the detector in the loop: past a turnabout the camera first saw the
+    next leg's pipe 48 m into it (a sweep found it) and the correction it made, 4.9 m, restarted
+    nothing, since it came after the RESTART_WITHIN metres; the 48 m went unimaged (0.920; 0.968
+    with this rule alone). A first sighting that late, on ground where the pipe shows, now lets the
+    leg be flown again."""
+    from pipeinspect.mission.behaviours.actions import InspectSegments, _seen_late
+
+    c = InspectSegments
+    args = (c.SUPPORT_STEP, c.RESTART_FIRST_SEEN, c.RESTART_BLIND)
+    shows = [True] * 60  # 300 m of route where stored positions show the pipe
+    assert _seen_late((80.0, 128.0), 80.0, 137.0, shows, *args)  # seen first 48 m in, corrected 9 m later
+    assert not _seen_late((80.0, 128.0), 80.0, 160.0, shows, *args)  # corrected long after that first sighting
+    assert not _seen_late((80.0, 128.0), 200.0, 137.0, shows, *args)  # the sighting was on another leg
+    assert not _seen_late(None, 80.0, 137.0, shows, *args)  # the camera has not seen this leg
+    buried = [i * 5.0 < 80.0 or i * 5.0 >= 125.0 for i in range(60)]  # the pipe is under sand from 80 to 125 m
+    assert not _seen_late((80.0, 128.0), 80.0, 137.0, buried, *args)
+    assert _seen_late((80.0, 128.0), 80.0, 137.0, None, *args)  # no stored positions: every metre counts
+
+
 @pytest.mark.slow  # a whole mission, 70 min simulated: ~10 s
 def test_both_sides_of_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
     """Random hard site 112 (an 84-degree bend at 0.6 % drift): turned on the route, the bend was
@@ -366,6 +416,21 @@ def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
     assert sum(p["weaves"] for p in m["inspection_passes"]) >= 1
+
+
+@pytest.mark.slow  # detector in the loop over a whole mission: about a minute of CPU
+def test_with_the_detector_the_last_metres_before_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
+    """Random hard site 516 (a 69-degree bend), detector in the loop: the route rounded the bend's
+    corner off, 4 m inside it; the leg was flown on past that corner and its last 13 m before the
+    bend went unimaged (0.973). The corner is now put where the two legs' stored lines meet."""
+    sc = random_site((-35.14630656624995, 41.92750882848742), 25.9,
+                     {"points": [[0.0, 0.0], [-181.3, -7.2], [-312.6, 297.4]], "diameter": 0.71},
+                     (22.7, -234.9, 65.0, 460.3, 649.1), (0.019, -0.309), (-2.7, -289.3), 0.003, pipelines="first")
+    opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
+    m = MissionRun(sc, opts).run()
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
+    assert sum(p["turnabouts"] for p in m["inspection_passes"]) >= 1
 
 
 def test_the_inspection_follows_the_pipe_past_the_end_the_tracking_stored(tmp_path: Path) -> None:

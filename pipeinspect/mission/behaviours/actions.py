@@ -30,7 +30,7 @@ from pipeinspect.mission import keys
 from pipeinspect.mission.behaviours.base import PHASE_VAR, REVERSED_VAR, STATUS_VAR, MissionLeaf
 from pipeinspect.mission.budget import budget_short
 from pipeinspect.mission.context import InspectionPass, MissionContext
-from pipeinspect.mission.tracker import PipeTracker, extend_line
+from pipeinspect.mission.tracker import PipeTracker, extend_line, leg_intersection, near_polyline
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.verification.abstraction import Outcome, Value, Variable
 
@@ -667,6 +667,8 @@ class InspectSegments(ManeuverLeaf):
     RESTART_OFFSET = 1.8  # m: a leg's first correction this large, made within RESTART_WITHIN of its start, …
     RESTART_WITHIN = 50.0  # m (the route's 20 m overrun + 30 m): … means the camera missed the leg's first metres: fly them again
     RESTART_MOVED = 2.4  # m: so do corrections adding up to this (the camera's half-width) within RESTART_WITHIN
+    RESTART_FIRST_SEEN = 20.0  # m: … and a first one made this soon after the camera first saw the leg's pipe, …
+    RESTART_BLIND = 10.0  # m: … when it had flown this much of the leg where the pipe shows without seeing it
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
@@ -691,6 +693,8 @@ class InspectSegments(ManeuverLeaf):
         self._shift = (0.0, 0.0)
         self._camera_shift: tuple[float, float] | None = None  # the shift of the route on which the camera last saw the pipe
         self._camera_progress = 0.0  # … and how far along the route it was then
+        # (leg's arc, arc where the camera first saw the pipe on it, BEND_CONFIRM or more past its start)
+        self._leg_seen: tuple[float, float] | None = None
         self._offset: float | None = None
         self._seen = 0
         self._route: list[tuple[float, float]] = []
@@ -840,17 +844,19 @@ class InspectSegments(ManeuverLeaf):
             lead_in += self.TURN_ROOM + (self.ABOUT_ROOM if again else 0.0)
         lead = (an - lead_in * (bn - an) / seg, ae - lead_in * (be - ae) / seg)
         self._planned = [lead, *waypoints]
+        tracker: PipeTracker | None = self.get(keys.TRACKER)
+        positions = tracker.pipe_positions() if tracker is not None else None
         self._route, self._after_turnabout = _until_turnabout(self._planned, lead_in, self.TURNABOUT_TURN,
-                                                              self.OVERSHOOT)
+                                                              self.OVERSHOOT, positions=positions)
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._leg_behind = []
-        tracker: PipeTracker | None = self.get(keys.TRACKER)
-        self._support = _support(self._route, tracker.pipe_positions() if tracker is not None else None,
+        self._support = _support(self._route, positions,
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
         self._corrected_at = -math.inf
         self._leg_base = None
         self._camera_progress = self._straight_from = 0.0
+        self._leg_seen = None
         if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
             self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
             self.ctx.inspection_passes.append(self._pass)
@@ -898,8 +904,11 @@ class InspectSegments(ManeuverLeaf):
         # a bend, the other leg's returns are within the gate of the other leg of the route,
         # and measured against it they said "on the line" while the vehicle flew metres off.
         window = (self._progress - self.ABEAM_BEHIND, self._progress + self.ABEAM_AHEAD)
+        leg = self._leg_at(self._progress)
         for s in self.ctx.camera_sightings:
             seen.append((state.north + s.forward * cs - s.starboard * sn, state.east + s.forward * sn + s.starboard * cs, 1.0))
+            if self._progress >= leg + self.BEND_CONFIRM and (self._leg_seen is None or self._leg_seen[0] != leg):
+                self._leg_seen = (leg, self._progress)  # (in the bend it may be the last leg's pipe)
             self._camera_at = self.now()
             self._camera_shift = self._shift
             self._camera_progress = self._progress
@@ -961,7 +970,7 @@ class InspectSegments(ManeuverLeaf):
             dn, de = shift[0] - cam[0], shift[1] - cam[1]
             scale = min(1.0, self.SONAR_LEASH / max(math.hypot(dn, de), 1e-9))
             shift = (cam[0] + scale * dn, cam[1] + scale * de)
-        leg = max(a for a in self._leg_starts if a <= max(self._progress, self._lead_in))
+        leg = self._leg_at(self._progress)
         if self._leg_base is None or self._leg_base[0] != leg:
             self._leg_base = (leg, *self._shift)
         self._shift = shift
@@ -970,8 +979,10 @@ class InspectSegments(ManeuverLeaf):
         # this leg (a sweep that fell just short, a side-scan line that came late): the metres
         # from the leg's start were all flown beside the pipe. So they were when several smaller
         # corrections early in the leg add up to RESTART_MOVED (a first one made near the bend, on
-        # the other leg's pipe, then the side-scan's).
-        unseen = self._camera_progress < leg
+        # the other leg's pipe, then the side-scan's). So they were, too, when the camera first saw
+        # the leg's pipe only now, far into it (a sweep found it past a turnabout's lead-in).
+        unseen = self._camera_progress < leg or _seen_late(self._leg_seen, leg, self._progress, self._support,
+                                                           self.SUPPORT_STEP, self.RESTART_FIRST_SEEN, self.RESTART_BLIND)
         early = self._progress - leg <= self.RESTART_WITHIN
         moved = math.hypot(shift[0] - self._leg_base[1], shift[1] - self._leg_base[2])
         if (first_on_leg and abs(self._offset) >= self.RESTART_OFFSET and (early or unseen)) or (
@@ -993,6 +1004,10 @@ class InspectSegments(ManeuverLeaf):
                 self._start(state, _remaining(self._planned, leg), again=True)
                 return
         self._issue(state, self._progress + 3.0)
+
+    def _leg_at(self, arc: float) -> float:
+        """The arc where the leg holding ``arc`` starts (the lead-in belongs to the first leg)."""
+        return max(a for a in self._leg_starts if a <= max(arc, self._lead_in))
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
@@ -1090,6 +1105,19 @@ def _project(route: Sequence[tuple[float, float]], p: tuple[float, float],
     return best
 
 
+def _seen_late(leg_seen: tuple[float, float] | None, leg: float, progress: float, support: list[bool] | None,
+               step: float, within: float, blind: float) -> bool:
+    """The camera first saw the pipe on the leg starting at arc ``leg`` (``leg_seen`` = (leg, arc of
+    that sighting)) no more than ``within`` before ``progress``, after flying ``blind`` metres or more
+    of the leg where the pipe shows (``support`` per ``step``; a buried stretch is no loss of sight)."""
+    if leg_seen is None or leg_seen[0] != leg or progress - leg_seen[1] > within:
+        return False
+    first = leg_seen[1]
+    if support is None:
+        return first - leg >= blind
+    return step * sum(support[int(leg // step) + 1:int(first // step)]) >= blind
+
+
 def _support(route: Sequence[tuple[float, float]], positions: Sequence[tuple[float, float]] | None,
              step: float, radius: float) -> list[bool] | None:
     """Per ``step`` metres of ``route``: are two positions within ``radius``? (None without positions.)
@@ -1150,22 +1178,87 @@ def _bends(route: Sequence[tuple[float, float]], after: float, turn: float, chor
     return [a for a, _ in out]
 
 
+CORNER_FIT = 50.0  # m of route either side of a sharp bend (up to the next bend) whose stored positions place each leg's line, …
+CORNER_SKIP = 15.0  # m: … leaving out this much either side of the bend's point (the route rounds it off there)
+CORNER_BAND = 5.0  # m: positions this close to the route's stretch are the leg's
+CORNER_INLIER = 1.5  # m: … and of those, the ones this close to the first line fitted through them
+CORNER_POSITIONS, CORNER_SPAN = 6, 20.0  # at least this many of them, spanning this many metres, hold a leg's line
+CORNER_OTHER_TURN = math.radians(20.0)  # a leg's line ends at a bend turning more than this
+CORNER_REACH = 12.0  # m: lines meeting farther than this from the bend's point do not place its corner
+
+
 def _until_turnabout(route: list[tuple[float, float]], after: float, turn: float, overshoot: float,
-                     chord: float = 15.0) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+                     chord: float = 15.0, positions: Sequence[tuple[float, float]] | None = None,
+                     ) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
     """The route up to its first bend past ``after`` sharper than ``turn``, continued ``overshoot``
     metres straight on past it; and the route from the bend on (empty: no such bend).
 
     Turned on the route, a sharp bend is cut: the vehicle turns early and joins the next leg
     late, metres inside the corner, and the camera (±2.8 m) misses the metres on both sides of
     it. Flying past the bend and coming back along the next leg keeps both legs under the camera.
+    The route rounds the corner off (its clusters near the bend hold positions of both legs), so
+    where the lines of the stored ``positions`` along the two legs meet near the bend's point, the
+    corner is put there, and both legs run straight to it.
     """
     sharp = _bends(route, after, turn, chord)
     if not sharp:
         return route, []
     arcs = np.concatenate([[0.0], np.cumsum([math.dist(a, b) for a, b in zip(route, route[1:], strict=False)])])
     k = int(np.argmin(np.abs(arcs - sharp[0])))  # the bend is one of the route's points
+    corner = _corner(route, arcs, k, positions) if positions else None
+    if corner is not None:
+        (cn, ce), (vn, ve) = corner
+        before = [p for p, a in zip(route, arcs, strict=True) if a < arcs[k] - CORNER_SKIP]
+        past = [p for p, a in zip(route, arcs, strict=True) if a > arcs[k] + CORNER_SKIP]
+        on_leg = (cn + CORNER_SKIP * vn, ce + CORNER_SKIP * ve)  # the next leg's lead-in heads along its line
+        return [*before, (cn, ce), extend_line(before[-1], (cn, ce), overshoot)], [(cn, ce), on_leg, *past]
     approach = _remaining(route, arcs[k] - chord)[0]
     return [*route[:k + 1], extend_line(approach, route[k], overshoot)], route[k:]
+
+
+def _corner(route: list[tuple[float, float]], arcs: np.ndarray, k: int, positions: Sequence[tuple[float, float]],
+            ) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The corner of the bend at the route's point ``k`` and the next leg's direction: where the
+    lines of the stored positions along the route's CORNER_FIT metres either side of it (less
+    CORNER_SKIP next to it) meet, if within CORNER_REACH of the point; else None."""
+    others = [b for b in _bends(route, 0.0, CORNER_OTHER_TURN) if abs(b - arcs[k]) > CORNER_SKIP]
+    lo = max([0.0, arcs[k] - CORNER_FIT, *(b + CORNER_SKIP for b in others if b < arcs[k])])
+    hi = min([float(arcs[-1]), arcs[k] + CORNER_FIT, *(b - CORNER_SKIP for b in others if b > arcs[k])])
+    if arcs[k] - CORNER_SKIP - lo < CORNER_SKIP or hi - arcs[k] - CORNER_SKIP < CORNER_SKIP:
+        return None
+    pts = np.asarray(positions, dtype=float).reshape(-1, 2)
+    lines = []
+    for a, b in ((lo, arcs[k] - CORNER_SKIP), (arcs[k] + CORNER_SKIP, hi)):
+        stretch = np.array([_remaining(route, s)[0] for s in np.linspace(a, b, 8)])
+        line = _fit_line(pts[near_polyline(pts, stretch, CORNER_BAND)], stretch)
+        if line is None:
+            return None
+        lines.append(line)
+    x = leg_intersection(lines[0], lines[1], CORNER_SKIP + CORNER_REACH)
+    if x is None or math.dist((float(x[0]), float(x[1])), route[k]) > CORNER_REACH:
+        return None
+    v = lines[1][1] - lines[1][0]
+    v = v / float(np.hypot(*v))
+    return (float(x[0]), float(x[1])), (float(v[0]), float(v[1]))
+
+
+def _fit_line(pts: np.ndarray, stretch: np.ndarray) -> np.ndarray | None:
+    """The line through ``pts`` (fitted, then refitted to the points within CORNER_INLIER of it), as
+    its two points abeam of ``stretch``'s ends; None when fewer than CORNER_POSITIONS points, or
+    points spanning less than CORNER_SPAN along it, hold it (a leg whose positions stop short of
+    the bend: its line, from a few metres of them, can miss the corner by metres)."""
+    for _ in range(2):
+        if len(pts) < CORNER_POSITIONS:
+            return None
+        centre = pts.mean(axis=0)
+        axis = np.linalg.svd(pts - centre, full_matrices=False)[2][0]
+        if float(axis @ (stretch[-1] - stretch[0])) < 0.0:
+            axis = -axis
+        normal = np.array([-axis[1], axis[0]])
+        pts = pts[np.abs((pts - centre) @ normal) <= CORNER_INLIER]
+    if len(pts) < CORNER_POSITIONS or float(np.ptp((pts - centre) @ axis)) < CORNER_SPAN:
+        return None
+    return np.array([centre + float((e - centre) @ axis) * axis for e in (stretch[0], stretch[-1])])
 
 
 def _turn(route: Sequence[tuple[float, float]], arc0: float, arc1: float, chord: float = 15.0) -> float:
