@@ -328,11 +328,17 @@ def test_both_sides_of_a_sharp_bend_are_imaged(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow  # a whole mission, 2 h simulated: ~10 s
-def test_a_leg_flown_again_on_the_side_scans_correction_is_flown_again_on_the_cameras(tmp_path: Path) -> None:
+def test_a_leg_flown_again_on_the_side_scans_correction_is_flown_again_on_the_cameras(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Random hard site 511 (a 94-degree bend at 0.6 % drift): past the turnabout the side-scan moved
     the next leg 2 m and it was flown again, but the pipe lay 3 m further; the camera found it 12 m
     into the leg after three small corrections, none large enough alone, and the leg was not flown
-    again a second time: 9 m unimaged (0.978; 0.999 since)."""
+    again a second time: 9 m unimaged (0.978; 0.999 since). The turnabout's corner is left where the
+    route rounded it, as when the stored positions cannot place it: placed from them, this leg
+    needs one restart only."""
+    from pipeinspect.mission.behaviours import actions
+
+    monkeypatch.setattr(actions, "CORNER_REACH", 0.0)
     sc = random_site((-36.48701907353636, 153.75715996867632), 59.9,
                      {"points": [[0.0, 0.0], [70.3, -200.4], [191.3, -149.3]], "diameter": 0.46},
                      (175.5, -405.3, 58.6, 374.3, 481.1), (-0.096, 0.059), (144.3, -456.5), 0.006)
@@ -431,6 +437,33 @@ def test_with_the_detector_the_last_metres_before_a_sharp_bend_are_imaged(tmp_pa
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
     assert sum(p["turnabouts"] for p in m["inspection_passes"]) >= 1
+
+
+@pytest.mark.slow  # detector in the loop over a whole mission: about a minute of CPU
+def test_with_the_detector_a_pass_that_lost_the_camera_follows_the_side_scans_line(tmp_path: Path) -> None:
+    """Random hard site 108 (1 % drift), detector in the loop: past a turnabout, the pass's last leg
+    lay 7-9 m beside the pipe after a 2,000 s pass. The side-scan saw the pipe there all along, but
+    its returns lay beyond the gates (6 m from the expected offset, 3 m from the camera's last
+    line) and the sweeps (±4 m) never reached it: the whole 300 m leg went unimaged (0.608). Once
+    the camera has been blind 60 m where the pipe shows, the side-scan's agreeing returns move the
+    route onto the pipe."""
+    sc = random_site((-2.486140971914054, -137.89198609654025), 22.9,
+                     {"points": [[0.0, 0.0], [-133.1, -274.2], [-476.9, -323.7], [-549.2, -395.6]], "diameter": 0.72},
+                     (191.8, -382.1, 100.4, 530.4, 851.4), (0.175, -0.184), (202.6, -441.1), 0.01, pipelines="first")
+    opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
+    m = MissionRun(sc, opts).run()
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.9, m["imaged_fraction"]
+
+
+def test_a_line_of_side_scan_returns_is_told_from_scattered_clutter() -> None:
+    from pipeinspect.mission.behaviours.actions import _agreed_offset
+
+    line = [(100.0 + 5.0 * i, -7.0 + (0.3 if i % 2 else -0.3)) for i in range(8)]  # 7 m off, over 35 m
+    assert _agreed_offset(line, 100.0, 1.5, 4) == pytest.approx(-7.0, abs=0.3)
+    assert _agreed_offset(line, 125.0, 1.5, 4) is None  # only 3 returns since arc 125
+    clutter = [(100.0 + 5.0 * i, c) for i, c in enumerate([-9.0, 4.0, -2.0, 11.0, -13.0, 6.5, 0.5, -5.0])]
+    assert _agreed_offset(clutter, 100.0, 1.5, 4) is None
 
 
 def test_the_inspection_follows_the_pipe_past_the_end_the_tracking_stored(tmp_path: Path) -> None:

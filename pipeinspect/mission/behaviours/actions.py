@@ -679,6 +679,8 @@ class InspectSegments(ManeuverLeaf):
     WEAVE_SPACING = 8.0  # m between the weave's points
     WEAVE_LENGTH = 96.0  # m of route per weave (two cycles), then WEAVE_AFTER straight
     SUPPORT_STEP, SUPPORT_RADIUS = 5.0, 8.0  # m: a route point with a stored position this close is where the pipe shows
+    LOST_AFTER = 60.0  # m flown where the pipe shows without a camera sighting: the camera's line is lost, …
+    LOST_WINDOW, LOST_AGREE, LOST_RETURNS = 40.0, 1.5, 4  # … and side-scan returns over the last 40 m, 4 of them within 1.5 m, give the line
     END_SEEN = 8.0  # m: the camera saw the pipe this close to the route's end: the pipe goes on …
     END_EXTEND = 20.0  # m: … so the pass follows it on this much further along the last leg …
     MAX_EXTENDS = 6  # … at most this many times
@@ -695,6 +697,7 @@ class InspectSegments(ManeuverLeaf):
         self._camera_progress = 0.0  # … and how far along the route it was then
         # (leg's arc, arc where the camera first saw the pipe on it, BEND_CONFIRM or more past its start)
         self._leg_seen: tuple[float, float] | None = None
+        self._beyond: list[tuple[float, float]] = []  # (arc, offset): side-scan returns the gates kept out
         self._offset: float | None = None
         self._seen = 0
         self._route: list[tuple[float, float]] = []
@@ -773,6 +776,11 @@ class InspectSegments(ManeuverLeaf):
                 and self.now() - self._last_issue >= (self.REISSUE_URGENT if abs(self._offset) >= self.URGENT_OFFSET
                                                       else self.REISSUE_PERIOD)):
             self._correct(state)
+        elif (line := self._lost_line()) is not None:
+            # The camera's line is lost and the side-scan keeps seeing the pipe off it, beyond the
+            # leash (1 % drift over a long pass: 7 m off for 300 m, and no sweep reached it).
+            self._offset, self._camera_shift, self._beyond = line, None, []
+            self._correct(state)
         elif self._weave_end is None and self._blind() >= self.WEAVE_AFTER:
             self._weave(state)
         elif self._weave_end is not None and self._progress >= self._weave_end:
@@ -794,16 +802,24 @@ class InspectSegments(ManeuverLeaf):
             self._pass.route = (*self._pass.route, self._route[-1])
         return True
 
-    def _blind(self) -> float:
+    def _blind(self, after: float | None = None) -> float:
         """Metres of the route flown, past the lead-in, since the camera last saw the pipe (or since the
-        last weave), counting only where side-scan positions were stored (the pipe shows there)."""
+        last weave; or since arc ``after``), counting only where side-scan positions were stored (the
+        pipe shows there)."""
         if self._progress < self._lead_in:
             return 0.0
-        since = max(self._camera_progress, self._straight_from, self._lead_in)
+        since = max(self._camera_progress, self._straight_from, self._lead_in) if after is None else max(after, self._lead_in)
         if self._support is None:
             return self._progress - since
         step = self.SUPPORT_STEP  # only where the pipe is expected to show: a buried stretch is no loss of sight
         return step * sum(self._support[int(since // step) + 1:int(self._progress // step) + 1])
+
+    def _lost_line(self) -> float | None:
+        """Where the side-scan's kept-out returns place the pipe (a route offset), once LOST_AFTER
+        metres were flown blind where it shows; else None (see :func:`_agreed_offset`)."""
+        if self._blind(self._camera_progress) < self.LOST_AFTER:
+            return None
+        return _agreed_offset(self._beyond, self._progress - self.LOST_WINDOW, self.LOST_AGREE, self.LOST_RETURNS)
 
     def _weave(self, state: VehicleState) -> None:
         """Sweep the camera across the route (±WEAVE_AMPLITUDE): the pipe left the camera's view and
@@ -857,6 +873,7 @@ class InspectSegments(ManeuverLeaf):
         self._leg_base = None
         self._camera_progress = self._straight_from = 0.0
         self._leg_seen = None
+        self._beyond = []
         if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
             self._pass = InspectionPass(self.now(), tuple(waypoints), self.ctx.params.inspection_speed)
             self.ctx.inspection_passes.append(self._pass)
@@ -926,7 +943,11 @@ class InspectSegments(ManeuverLeaf):
             confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
             # A leg come back to after a turnabout, not yet seen by the camera, may lie farther off
             # than SONAR_AGREE (stored at another time than the last leg): the gate alone holds.
-            agree = self.SONAR_GATE if self._leg_behind and self._camera_progress < self._lead_in else self.SONAR_AGREE
+            # So may any route the camera has not yet seen the pipe on, once the vehicle has flown
+            # its first metres blind (a restart on the side-scan's correction, under 1 % drift, can
+            # lie 8-10 m off: agreeing within SONAR_AGREE, neither the side-scan nor a sweep found it).
+            unseen = self._camera_progress < self._lead_in and cam is None
+            agree = self.SONAR_GATE if unseen and (self._leg_behind or self._blind() > 0.0) else self.SONAR_AGREE
             for d in self.get(keys.DETECTIONS) or []:
                 if d.ground_range < self.NADIR_GROUND:
                     continue  # slant ≈ altitude: a small range error moves the position metres, to the track itself
@@ -934,8 +955,12 @@ class InspectSegments(ManeuverLeaf):
                 if self._leg_behind and _project(self._leg_behind, (d.north, d.east))[2] < dist:
                     continue  # the leg before the bend, seen from this one's start
                 if (dist <= self.SONAR_GATE and abs(cross - expected) <= agree
-                        and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self.SONAR_LEASH)):
+                        and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self._leash_m())):
                     seen.append((d.north, d.east, d.score))
+                elif dist <= self.SONAR_GATE:
+                    self._beyond.append((self._progress, cross))
+                    if len(self._beyond) > 256:  # (older than LOST_WINDOW, they count no more: the progress only grows)
+                        self._beyond = [b for b in self._beyond if b[0] >= self._progress - self.LOST_WINDOW]
         for n, e, score in seen:
             _, cross, dist = _project(route, (n, e), *window)
             if dist > self.SONAR_GATE:
@@ -958,6 +983,14 @@ class InspectSegments(ManeuverLeaf):
             return None
         return self._camera_shift
 
+    def _leash_m(self) -> float:
+        """How far the side-scan may move the route from the camera's last line: SONAR_LEASH, and the
+        drift the navigation may have gathered since (at 1 % over a 300 m stretch the camera lost,
+        3 m more: held to SONAR_LEASH, the route fell behind the pipe and no sweep found it)."""
+        tracker: PipeTracker | None = self.get(keys.TRACKER)
+        rate = tracker.drift_rate if tracker is not None else 0.0
+        return self.SONAR_LEASH + rate * max(self._progress - self._camera_progress, 0.0)
+
     def _correct(self, state: VehicleState) -> None:
         assert self._offset is not None
         route = self._shifted_route()
@@ -968,7 +1001,7 @@ class InspectSegments(ManeuverLeaf):
             # The side-scan alone moved it: no farther than SONAR_LEASH from where the camera
             # last saw the pipe, however many corrections the side-scan makes in a row.
             dn, de = shift[0] - cam[0], shift[1] - cam[1]
-            scale = min(1.0, self.SONAR_LEASH / max(math.hypot(dn, de), 1e-9))
+            scale = min(1.0, self._leash_m() / max(math.hypot(dn, de), 1e-9))
             shift = (cam[0] + scale * dn, cam[1] + scale * de)
         leg = self._leg_at(self._progress)
         if self._leg_base is None or self._leg_base[0] != leg:
@@ -1103,6 +1136,16 @@ def _project(route: Sequence[tuple[float, float]], p: tuple[float, float],
             best = (arc0 + t, -rn * ue + re * un, dist)
         arc0 += seg
     return best
+
+
+def _agreed_offset(returns: Sequence[tuple[float, float]], since: float, agree: float, least: int) -> float | None:
+    """The median offset of the ``returns`` (arc, offset) from arc ``since`` on, if ``least`` of them lie
+    within ``agree`` of it; else None (too few, or scattered: clutter, not a line)."""
+    recent = [c for a, c in returns if a >= since]
+    if len(recent) < least:
+        return None
+    mid = float(np.median(recent))
+    return mid if sum(abs(c - mid) <= agree for c in recent) >= least else None
 
 
 def _seen_late(leg_seen: tuple[float, float] | None, leg: float, progress: float, support: list[bool] | None,
