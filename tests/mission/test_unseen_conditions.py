@@ -50,8 +50,8 @@ def random_site(latlon: tuple[float, float], depth: float, pipe: dict[str, Any],
     )
 
 
-def run(sc: Any, out: Path, seed: int = 1, max_time: float | None = None) -> dict[str, Any]:
-    opts = RunOptions(seed=seed, out=out, perception="oracle", images=False, progress=False, plots=False,
+def run(sc: Any, out: Path, seed: int = 1, max_time: float | None = None, perception: str = "oracle") -> dict[str, Any]:
+    opts = RunOptions(seed=seed, out=out, perception=perception, images=False, progress=False, plots=False,
                       max_time=max_time)
     return MissionRun(sc, opts).run()
 
@@ -417,8 +417,7 @@ def test_the_camera_sweeps_across_the_route_where_the_detector_gives_no_line(tmp
     sc = random_site((-1.0143741921220197, -59.60574010260869), 52.1,
                      {"points": [[0.0, 0.0], [126.3, 134.7], [430.5, 158.6], [693.1, 282.0]], "diameter": 0.98},
                      (272.7, -392.1, 49.4, 905.4, 582.3), (0.062, 0.016), (233.6, -437.7), 0.008, pipelines="first")
-    opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
-    m = MissionRun(sc, opts).run()
+    m = run(sc, tmp_path, seed=1, perception="detector")
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.95, m["imaged_fraction"]
     assert sum(p["weaves"] for p in m["inspection_passes"]) >= 1
@@ -432,8 +431,7 @@ def test_with_the_detector_the_last_metres_before_a_sharp_bend_are_imaged(tmp_pa
     sc = random_site((-35.14630656624995, 41.92750882848742), 25.9,
                      {"points": [[0.0, 0.0], [-181.3, -7.2], [-312.6, 297.4]], "diameter": 0.71},
                      (22.7, -234.9, 65.0, 460.3, 649.1), (0.019, -0.309), (-2.7, -289.3), 0.003, pipelines="first")
-    opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
-    m = MissionRun(sc, opts).run()
+    m = run(sc, tmp_path, seed=1, perception="detector")
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.99, m["imaged_fraction"]
     assert sum(p["turnabouts"] for p in m["inspection_passes"]) >= 1
@@ -450,8 +448,7 @@ def test_with_the_detector_a_pass_that_lost_the_camera_follows_the_side_scans_li
     sc = random_site((-2.486140971914054, -137.89198609654025), 22.9,
                      {"points": [[0.0, 0.0], [-133.1, -274.2], [-476.9, -323.7], [-549.2, -395.6]], "diameter": 0.72},
                      (191.8, -382.1, 100.4, 530.4, 851.4), (0.175, -0.184), (202.6, -441.1), 0.01, pipelines="first")
-    opts = RunOptions(seed=1, out=tmp_path, perception="detector", images=False, progress=False, plots=False)
-    m = MissionRun(sc, opts).run()
+    m = run(sc, tmp_path, seed=1, perception="detector")
     assert m["outcome"] == "completed"
     assert m["imaged_fraction"] >= 0.9, m["imaged_fraction"]
 

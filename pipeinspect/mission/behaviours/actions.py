@@ -941,6 +941,7 @@ class InspectSegments(ManeuverLeaf):
             # navigation drifted since the positions were stored — and the side-scan alone finds it.)
             cam = self._leash()
             confirmed = [(n + cam[0], e + cam[1]) for n, e in self._route] if cam is not None else None
+            leash = self._leash_m()
             # A leg come back to after a turnabout, not yet seen by the camera, may lie farther off
             # than SONAR_AGREE (stored at another time than the last leg): the gate alone holds.
             # So may any route the camera has not yet seen the pipe on, once the vehicle has flown
@@ -955,7 +956,7 @@ class InspectSegments(ManeuverLeaf):
                 if self._leg_behind and _project(self._leg_behind, (d.north, d.east))[2] < dist:
                     continue  # the leg before the bend, seen from this one's start
                 if (dist <= self.SONAR_GATE and abs(cross - expected) <= agree
-                        and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= self._leash_m())):
+                        and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= leash)):
                     seen.append((d.north, d.east, d.score))
                 elif dist <= self.SONAR_GATE:
                     self._beyond.append((self._progress, cross))
