@@ -287,10 +287,16 @@ def test_a_sharp_bends_corner_is_put_where_the_stored_legs_meet() -> None:
     assert rest[0] == corner
     heading = math.atan2(rest[1][1] - rest[0][1], rest[1][0] - rest[0][0])
     assert abs(heading - math.atan2(leg2_dir[1], leg2_dir[0])) < math.radians(3.0)  # the lead-in along leg 2
-    # Without stored positions (or none near the legs) the rounded corner stands.
-    for stored in (None, [(500.0, 500.0)] * 10):
+    # Without stored positions the rounded corner stands.
+    head, rest = _until_turnabout(route, 0.0, math.radians(45.0), 20.0, positions=None)
+    assert head[-2] == (3.0, 294.0) and rest[0] == (3.0, 294.0)
+    # With too few near a leg to fit its line (the detector stores them in clusters 15-30 m apart:
+    # random hard site 102, where the rounded 93-degree bend was flown as two turnabouts 15 m apart),
+    # the route's own chords past the rounding place it.
+    clusters = [p for p in positions if min(abs(p[1] - e) for e in (230.0, 262.0)) < 1.0 and p[1] < 299.0]
+    for stored in (clusters, [(500.0, 500.0)] * 10):
         head, rest = _until_turnabout(route, 0.0, math.radians(45.0), 20.0, positions=stored)
-        assert head[-2] == (3.0, 294.0) and rest[0] == (3.0, 294.0)
+        assert math.dist(head[-2], (0.0, 300.0)) < 1.0 and rest[0] == head[-2], head[-2]
 
 
 def test_a_leg_whose_pipe_the_camera_first_saw_far_into_it_counts_as_flown_beside_it() -> None:
@@ -453,6 +459,24 @@ def test_with_the_detector_a_pass_that_lost_the_camera_follows_the_side_scans_li
     assert m["imaged_fraction"] >= 0.9, m["imaged_fraction"]
 
 
+@pytest.mark.slow  # detector in the loop over a whole mission: about a minute of CPU
+def test_with_the_detector_a_rounded_sharp_bend_is_one_turnabout_and_its_next_leg_is_flown_again(tmp_path: Path) -> None:
+    """Random hard site 102 (a 93-degree bend), detector in the loop: the detector's positions near
+    the bend were too few to fit the legs' lines, the route rounded the bend over two points 15 m
+    apart, and it was flown as two turnabouts. The second's leg lay 5 m beside the pipe and was
+    never flown again, its start lying within 50 m of the first's restarted leg: 34 m went
+    unimaged (0.941). Now the route's own legs place the corner (one turnabout), and a restart is
+    refused only for the same leg."""
+    sc = random_site((57.286642444046805, 155.1864895345791), 20.1,
+                     {"points": [[0.0, 0.0], [280.4, 186.6], [330.0, 344.8], [656.3, 223.5]], "diameter": 0.55,
+                      "buried": [{"start": 272.2, "end": 298.0, "burial": 1.0}]},
+                     (693.1, -247.3, 79.8, 638.0, 846.1), (0.184, -0.113), (682.5, -306.3), 0.003, pipelines="first")
+    m = run(sc, tmp_path, seed=1, perception="detector")
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
+    assert sum(p["turnabouts"] for p in m["inspection_passes"]) == 1
+
+
 def test_a_line_of_side_scan_returns_is_told_from_scattered_clutter() -> None:
     from pipeinspect.mission.behaviours.actions import _agreed_offset
 
@@ -477,4 +501,21 @@ def test_the_inspection_follows_the_pipe_past_the_end_the_tracking_stored(tmp_pa
     m = run(scenario_from_dict(data), tmp_path)
     (p,) = m["inspection_passes"]
     assert p["extends"] >= 3
+    assert m["outcome"] == "completed" and m["imaged_fraction"] >= 0.98
+
+
+def test_the_inspection_follows_the_pipe_hundreds_of_metres_past_the_stored_end(tmp_path: Path) -> None:
+    """The same with the side-scan out from earlier on: the route ends some 250 m short of the
+    pipe's end. Following it on at most 6 times (120 m), the pass stopped short (imaged 0.78,
+    outcome partial, before); with the detector, a track that stopped at a buried stretch near a
+    bend ended 150 m short the same way (random hard site 107: 0.965)."""
+    import yaml
+
+    from pipeinspect import resources
+
+    data = yaml.safe_load(resources.scenario("default").read_text())
+    data["faults"] = [{"kind": "sonar_dropout", "time": 560.0, "end": 1700.0}]
+    m = run(scenario_from_dict(data), tmp_path)
+    (p,) = m["inspection_passes"]
+    assert p["extends"] > 6
     assert m["outcome"] == "completed" and m["imaged_fraction"] >= 0.98

@@ -670,6 +670,7 @@ class InspectSegments(ManeuverLeaf):
     RESTART_FIRST_SEEN = 20.0  # m: … and a first one made this soon after the camera first saw the leg's pipe, …
     RESTART_BLIND = 10.0  # m: … when it had flown this much of the leg where the pipe shows without seeing it
     MAX_RESTARTS = 3  # per pass (each costs a turn about and a lead-in, ~3 min)
+    SAME_LEG = 5.0  # m: a restart starting this close to an earlier one's start flies the same leg again
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
     ABOUT_ROOM = 25.0  # m more TURN_ROOM for a leg flown again or past a turnabout: the vehicle comes about ~180 degrees
@@ -683,7 +684,7 @@ class InspectSegments(ManeuverLeaf):
     LOST_WINDOW, LOST_AGREE, LOST_RETURNS = 40.0, 1.5, 4  # … and side-scan returns over the last 40 m, 4 of them within 1.5 m, give the line
     END_SEEN = 8.0  # m: the camera saw the pipe this close to the route's end: the pipe goes on …
     END_EXTEND = 20.0  # m: … so the pass follows it on this much further along the last leg …
-    MAX_EXTENDS = 6  # … at most this many times
+    MAX_EXTENDS = 25  # … at most this many times (500 m: a track that stopped at a buried stretch ended 150 m short)
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name, ctx)
@@ -1024,8 +1025,10 @@ class InspectSegments(ManeuverLeaf):
             start = _remaining(self._planned, leg)[0]
             by_camera = self.now() - self._camera_at <= self.CAMERA_FRESH
             # A leg flown again on the side-scan's correction may be flown once more on the camera's.
+            # (Legs are told apart by their start: a rounded sharp bend is two turnabouts 15 m apart,
+            # and the second's leg, 5 m off, was never flown again for lying within 50 m of the first.)
             if self._pass is not None and self._pass.restarts < self.MAX_RESTARTS and not any(
-                    math.dist(start, done) < self.RESTART_WITHIN and (seen or not by_camera)
+                    math.dist(start, done) < self.SAME_LEG and (seen or not by_camera)
                     for done, seen in self._restarted):
                 # The leg's first metres lay beside the pipe, out of the camera's view (the
                 # navigation drifted since they were stored; after a bend, by another error than
@@ -1264,7 +1267,8 @@ def _corner(route: list[tuple[float, float]], arcs: np.ndarray, k: int, position
             ) -> tuple[tuple[float, float], tuple[float, float]] | None:
     """The corner of the bend at the route's point ``k`` and the next leg's direction: where the
     lines of the stored positions along the route's CORNER_FIT metres either side of it (less
-    CORNER_SKIP next to it) meet, if within CORNER_REACH of the point; else None."""
+    CORNER_SKIP next to it) meet (where too few positions hold a leg's line, the route's chord
+    there), if within CORNER_REACH of the point; else None."""
     others = [b for b in _bends(route, 0.0, CORNER_OTHER_TURN) if abs(b - arcs[k]) > CORNER_SKIP]
     lo = max([0.0, arcs[k] - CORNER_FIT, *(b + CORNER_SKIP for b in others if b < arcs[k])])
     hi = min([float(arcs[-1]), arcs[k] + CORNER_FIT, *(b - CORNER_SKIP for b in others if b > arcs[k])])
@@ -1275,6 +1279,10 @@ def _corner(route: list[tuple[float, float]], arcs: np.ndarray, k: int, position
     for a, b in ((lo, arcs[k] - CORNER_SKIP), (arcs[k] + CORNER_SKIP, hi)):
         stretch = np.array([_remaining(route, s)[0] for s in np.linspace(a, b, 8)])
         line = _fit_line(pts[near_polyline(pts, stretch, CORNER_BAND)], stretch)
+        if line is None and b - a >= CORNER_SPAN:
+            # Too few positions to fit (the detector stores them in clusters 15-30 m apart): the
+            # route's own chord there, beyond where it rounds the bend off, holds the leg's line.
+            line = np.array([stretch[0], stretch[-1]])
         if line is None:
             return None
         lines.append(line)
