@@ -38,12 +38,15 @@ class StrictLoader(yaml.SafeLoader):
         super().__init__(stream)
         self._depth = 0
 
-    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
+    def compose_node(self, parent: Node | None, index: Any) -> Node:
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
                 raise _Refused(f"nesting deeper than {MAX_DEPTH} levels", None)
-            return super().compose_node(parent, index)  # type: ignore[no-any-return]
+            node = super().compose_node(parent, index)
+            if node is None:  # (PyYAML always composes one; types-PyYAML before 2026-12-23 said it may not)
+                raise _Refused("a node that composed to nothing", None)
+            return node
         finally:
             self._depth -= 1
 
