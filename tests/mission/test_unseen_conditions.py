@@ -487,18 +487,23 @@ def test_a_line_of_side_scan_returns_is_told_from_scattered_clutter() -> None:
     assert _agreed_offset(clutter, 100.0, 1.5, 4) is None
 
 
-def test_the_inspection_follows_the_pipe_past_the_end_the_tracking_stored(tmp_path: Path) -> None:
-    """The side-scan is out (a dropout) while the tracking reaches the last 80 m of the default
-    pipe, both ways: the stored positions, and so the route, end 80 m short. The camera still
-    sees the pipe at the route's end, so the pass follows it on, 20 m at a time, to its real end
-    (imaged 0.86, outcome partial, before)."""
+def default_with_sonar_out(start: float, end: float) -> Any:
+    """The default scenario with the side-scan out (a dropout) from ``start`` to ``end`` s."""
     import yaml
 
     from pipeinspect import resources
 
     data = yaml.safe_load(resources.scenario("default").read_text())
-    data["faults"] = [{"kind": "sonar_dropout", "time": 680.0, "end": 1700.0}]
-    m = run(scenario_from_dict(data), tmp_path)
+    data["faults"] = [{"kind": "sonar_dropout", "time": start, "end": end}]
+    return scenario_from_dict(data)
+
+
+def test_the_inspection_follows_the_pipe_past_the_end_the_tracking_stored(tmp_path: Path) -> None:
+    """The side-scan is out (a dropout) while the tracking reaches the last 80 m of the default
+    pipe, both ways: the stored positions, and so the route, end 80 m short. The camera still
+    sees the pipe at the route's end, so the pass follows it on, 20 m at a time, to its real end
+    (imaged 0.86, outcome partial, before)."""
+    m = run(default_with_sonar_out(680.0, 1700.0), tmp_path)
     (p,) = m["inspection_passes"]
     assert p["extends"] >= 3
     assert m["outcome"] == "completed" and m["imaged_fraction"] >= 0.98
@@ -509,13 +514,7 @@ def test_the_inspection_follows_the_pipe_hundreds_of_metres_past_the_stored_end(
     pipe's end. Following it on at most 6 times (120 m), the pass stopped short (imaged 0.78,
     outcome partial, before); with the detector, a track that stopped at a buried stretch near a
     bend ended 150 m short the same way (random hard site 107: 0.965)."""
-    import yaml
-
-    from pipeinspect import resources
-
-    data = yaml.safe_load(resources.scenario("default").read_text())
-    data["faults"] = [{"kind": "sonar_dropout", "time": 560.0, "end": 1700.0}]
-    m = run(scenario_from_dict(data), tmp_path)
+    m = run(default_with_sonar_out(560.0, 1700.0), tmp_path)
     (p,) = m["inspection_passes"]
     assert p["extends"] > 6
     assert m["outcome"] == "completed" and m["imaged_fraction"] >= 0.98
