@@ -792,7 +792,9 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     for j in range(len(chain)):
         sides = [nb for nb in (chain[max(0, j - 2): j], chain[j + 1: j + 3]) if len(nb) == 2]
         keep.append(not sides or min(_off_line(chain[j], nb[0], nb[1]) for nb in sides) <= ON_LINE)
-    chain = _bend_vertices(_straighten(chain[np.array(keep)]), spacing)
+    if sum(keep) >= 2:  # a few clusters lying on no line at all (a short track of clutter) are no strays of one
+        chain = chain[np.array(keep)]
+    chain = _bend_vertices(_straighten(chain), spacing)
     # Thinned to ``spacing``, but never so that a leg of the route passes farther than
     # ROUTE_TOLERANCE from a cluster it skips (the corner of a sharp bend).
     kept = [0]

@@ -165,3 +165,14 @@ def test_a_pipe_that_bends_back_on_itself_is_chained_from_its_end() -> None:
         assert min(math.dist(end, route[0]), math.dist(end, route[-1])) < 6.0, (route[0], route[-1])
     for v in vertices[1:3]:
         assert _route_to(route, v) < 2.8
+
+
+def test_a_few_positions_on_no_line_still_give_a_route() -> None:
+    # The six positions a mission held when the tracking of a second, false sighting ended (random
+    # hard site 700 + 14, oracle, seed 1): every cluster lies off its neighbours' lines, so the
+    # stray filter dropped them all and the tree raised an IndexError mid-mission.
+    pts = [(371.67, -49.25), (366.33, -43.05), (363.10, -49.90), (361.32, -48.31), (361.79, -48.64), (358.01, -44.20)]
+    route = _chain(pts, 10.0)
+    assert len(route) >= 2
+    lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
+    assert all(lo[0] <= n <= hi[0] and lo[1] <= e <= hi[1] for n, e in route)
