@@ -71,6 +71,12 @@ def main() -> None:
     n = len(results)
     print(f"caught {counts['killed'] + counts['hangs']} of {n} ({(counts['killed'] + counts['hangs']) / max(n, 1):.1%}): "
           f"killed {counts['killed']}, hangs {counts['hangs']}, survived {counts['survived']}")
+    flights_only = [r for r in results if r["verdict"] == "killed" and r.get("by") == ["flights"]]
+    rest = counts["killed"] + counts["hangs"] - len(flights_only)
+    print(f"without the acceptance flights: caught {rest} of {n} ({rest / max(n, 1):.1%}); the flights alone caught "
+          f"{len(flights_only)} more:")
+    for r in flights_only:
+        print(f"  {r['module']} {r['mutant']}: {r['why']}")
     print("survivors:")
     for r in results:
         if r["verdict"] == "survived":

@@ -48,6 +48,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--code-ticks", type=int, default=2000, metavar="N",
                    help="random ticks per leaf for the leaves-against-abstractions check and observations for the "
                         "inputs-against-meanings check (default 2000; 0 = model checking only)")
+    p.add_argument("--no-flights", action="store_true",
+                   help="skip the acceptance flights (the tree flown in the simulator on short scenarios)")
     p.add_argument("--export-behaverify", metavar="FILE.tree",
                    help="write the tree, its leaf abstractions and the properties as a BehaVerify .tree file")
     importlib.import_module(PROBABILISTIC + "_options").configure(p)
@@ -118,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
         model = build_model(root, environment)
         props, notes = resolve_absent_nodes(props, model.layout.observables())
         report = _check(args, model, root, environment, props)
-        code = None if args.code_ticks == 0 else check_code(_tree_module(_tree_spec(args)), args.code_ticks)
+        code = None if args.code_ticks == 0 else check_code(_tree_module(_tree_spec(args)), args.code_ticks,
+                                                                 flights=not args.no_flights)
     except (PropertyError, ModelError, RuntimeError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -5,7 +5,10 @@ every leaf's ``update()`` does what its abstraction lists (:mod:`.conformance`) 
 input means what the properties take it to mean (:mod:`.inputs`). A tree module offers the
 harnesses for that as ``conformance_subject()`` and ``input_subject()`` (the mission's are in
 :mod:`pipeinspect.mission.verification_model`); a tree without them is not checked, and the
-report says so.
+report says so. Neither sees how well a leaf flies; a module may also offer
+``acceptance_flights()`` (results with ``name``, ``problems``, ``to_json()``): the tree flown on
+short scenarios and held to what it must achieve there (the mission's:
+:mod:`pipeinspect.mission.acceptance`).
 """
 
 from __future__ import annotations
@@ -25,10 +28,12 @@ class CodeReport:
     inputs: InputReport | None
     seconds: float
     notes: list[str] = field(default_factory=list)
+    flights: list[Any] | None = None
 
     @property
     def ok(self) -> bool:
-        return (self.leaves is None or self.leaves.ok) and (self.inputs is None or self.inputs.ok)
+        return ((self.leaves is None or self.leaves.ok) and (self.inputs is None or self.inputs.ok)
+                and all(f.ok for f in self.flights or []))
 
     def lines(self) -> list[str]:
         out = []
@@ -45,6 +50,11 @@ class CodeReport:
             out += [f"  {m}" for m in self.inputs.mismatches[:3]]
             if self.inputs.raised is not None:
                 out.append(f"  the topics2bb leaves raised at {self.inputs.raised}")
+        if self.flights is not None:
+            bad = [f.name for f in self.flights if not f.ok]
+            out.append(f"acceptance flights: {len(self.flights)} flown: "
+                       + ("all as expected" if not bad else f"FAILED: {', '.join(bad)}"))
+            out += [f"  {f.name}: {p}" for f in self.flights for p in f.problems]
         return out + [f"note: {n}" for n in self.notes]
 
     def to_json(self) -> dict[str, Any]:
@@ -56,12 +66,14 @@ class CodeReport:
             data["inputs"] = {"ok": self.inputs.ok, "inputs": sorted(self.inputs.true_counts), "ticks": self.inputs.ticks,
                               "unexercised": self.inputs.unexercised(),
                               "mismatches": [str(m) for m in self.inputs.mismatches], "raised": self.inputs.raised}
+        if self.flights is not None:
+            data["flights"] = [f.to_json() for f in self.flights]
         return data
 
 
-def check_code(module: ModuleType, ticks: int, seed: int = 0) -> CodeReport:
-    """Conformance (``ticks`` random ticks per leaf, after the exhaustive part) and the inputs'
-    meanings (``ticks`` observations), with the harnesses ``module`` offers."""
+def check_code(module: ModuleType, ticks: int, seed: int = 0, flights: bool = True) -> CodeReport:
+    """Conformance (``ticks`` random ticks per leaf, after the exhaustive part), the inputs'
+    meanings (``ticks`` observations) and (``flights``) the acceptance flights, with what ``module`` offers."""
     t0 = time.perf_counter()
     notes = []
     leaves = inputs = None
@@ -79,4 +91,10 @@ def check_code(module: ModuleType, ticks: int, seed: int = 0) -> CodeReport:
             notes.append(f"inputs whose meaning never changed in the check (weakly checked): {inputs.unexercised()}")
     else:
         notes.append(f"{module.__name__} has no input_subject(): the inputs were not checked against their meanings")
-    return CodeReport(leaves, inputs, time.perf_counter() - t0, notes)
+    flown = None
+    offered = getattr(module, "acceptance_flights", None)
+    if flights and offered is not None:
+        flown = list(offered())
+    elif flights:
+        notes.append(f"{module.__name__} has no acceptance_flights(): the tree was not flown")
+    return CodeReport(leaves, inputs, time.perf_counter() - t0, notes, flown)

@@ -153,15 +153,20 @@ def verify_mutant(package: Path, rel: str, mutant: SourceMutant | None, scratch:
     except subprocess.TimeoutExpired:
         return {"module": rel, "mutant": name, "verdict": "hangs"}
     verdict = "survived" if proc.returncode == 0 else "killed"
-    why = ""
+    why, by = "", []
     if proc.returncode != 0:
         try:
             report = json.loads(proc.stdout)
             failed = [p["name"] for p in report.get("properties", []) if not p.get("holds")]
             code = report.get("code") or {}
             first = (code.get("leaves") or {}).get("mismatches") or (code.get("inputs") or {}).get("mismatches") or []
-            why = f"properties {failed}" if failed else (first[0] if first else "")
+            flights = [f"flight {f['name']}: {f['problems'][0]}" for f in code.get("flights") or [] if f["problems"]]
+            why = f"properties {failed}" if failed else (first[0] if first else (flights[0] if flights else ""))
+            by = [part for part, bad in (("properties", failed), ("leaves", not (code.get("leaves") or {}).get("ok", True)),
+                                         ("inputs", not (code.get("inputs") or {}).get("ok", True)), ("flights", flights))
+                  if bad]
         except (json.JSONDecodeError, AttributeError):
             lines = proc.stderr.strip().splitlines()
-            why = lines[-1] if lines else f"exit {proc.returncode}"
-    return {"module": rel, "mutant": name, "verdict": verdict, "why": why[:300]}
+            why, by = (lines[-1] if lines else f"exit {proc.returncode}"), ["error"]
+    # ``by``: which checks failed (properties, leaves, inputs, flights; error: verify itself did not finish)
+    return {"module": rel, "mutant": name, "verdict": verdict, "why": why[:300], "by": by}
