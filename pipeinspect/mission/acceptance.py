@@ -32,7 +32,9 @@ MIN_IMAGED = 0.95  # of the exposed pipe
 MAX_TRACK_RMS = 1.5  # m: the stored positions against the pipe
 MAX_PASS_RATIO = 3.0  # inspection pass time / its route flown straight
 FAILSAFE_WITHIN = 120.0  # s from the fault to the fail-safe's end state
-FAILSAFE_DRIFT = 60.0  # m the vehicle may move from where the fail-safe fired (surfacing, a current)
+# m the vehicle may end from where the fail-safe fired: the surfacing Goto runs straight ahead far
+# enough for the climb (~55 m from 20 m depth), then station keeping holds it within 20 m
+FAILSAFE_DRIFT = 100.0
 
 
 @dataclass
