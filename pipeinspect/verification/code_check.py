@@ -23,6 +23,18 @@ from .inputs import InputReport, check_inputs
 
 
 @dataclass
+class RaisedFlights:
+    """What the report holds when a tree module's ``acceptance_flights()`` itself raised."""
+
+    name: str
+    problems: list[str]
+    ok: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "ok": False, "problems": self.problems}
+
+
+@dataclass
 class CodeReport:
     leaves: ConformanceReport | None
     inputs: InputReport | None
@@ -94,7 +106,10 @@ def check_code(module: ModuleType, ticks: int, seed: int = 0, flights: bool = Tr
     flown = None
     offered = getattr(module, "acceptance_flights", None)
     if flights and offered is not None:
-        flown = list(offered())
+        try:
+            flown = list(offered())
+        except Exception as err:  # the tree module's own flights broke: a finding, not verify's crash
+            flown = [RaisedFlights("acceptance_flights", [f"raised {type(err).__name__}: {err}"])]
     elif flights:
         notes.append(f"{module.__name__} has no acceptance_flights(): the tree was not flown")
     return CodeReport(leaves, inputs, time.perf_counter() - t0, notes, flown)

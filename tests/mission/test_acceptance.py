@@ -73,3 +73,15 @@ def test_verify_exits_1_on_the_mutant_only_the_flights_catch(tmp_path: Path) -> 
     result = verify_mutant(PACKAGE, ACTIONS, _turnabout_mutant(), tmp_path / "m", 300.0)
     assert result["verdict"] == "killed" and result["by"] == ["flights"], result
     assert "sharp_bend" in str(result["why"])
+
+
+def test_flights_that_raise_are_a_finding_not_a_crash() -> None:
+    module = types.ModuleType("broken_flights")
+
+    def acceptance_flights() -> list[Any]:
+        raise ZeroDivisionError("division by zero")
+
+    module.acceptance_flights = acceptance_flights  # type: ignore[attr-defined]
+    report = check_code(module, ticks=10)
+    assert not report.ok and report.flights is not None
+    assert "raised ZeroDivisionError" in report.lines()[0] + " ".join(report.lines())
