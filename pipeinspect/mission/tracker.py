@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -68,6 +68,8 @@ ISOLATED = 10.0  # m: a stored position with fewer than two others this near is 
 ROUTE_TOLERANCE = 1.5  # m an inspection leg may pass beside the positions it skips
 BEND_ANGLE = math.radians(20.0)  # legs turning more than this either side of a gap in the positions meet at a bend
 ON_LINE = 5.0  # m: a stored position this far from the line of its neighbours is an outlier
+END_HINT = 10.0  # m: a cluster this close to where the tracking ended may start the route …
+END_FAR = 30.0  # m: … where the one its geometry gives lies this far from both ends (a loop's gap)
 STRAIGHT_WINDOW = 50.0  # m of route either side of a cluster that say whether the pipe runs straight there
 STRAIGHT_SPREAD = 1.5  # m: the median distance of those clusters, each side, from their common line when it does
 STRAIGHT_INLIER = 2.0  # m: … and those within this of it fix the line
@@ -731,7 +733,7 @@ class PipeTracker:
         stored out of order by a search all fall into place), stray clusters off the chain's
         line dropped, then thinned to ``spacing``.
         """
-        out = _chain(self.pipe_positions(), spacing)
+        out = _chain(self.pipe_positions(), spacing, self.tracked_ends())
         self.routes[self.pipe_first_pass] = out
         if start is not None and len(out) > 1 and math.dist(out[-1], start) < math.dist(out[0], start):
             out.reverse()
@@ -741,12 +743,25 @@ class PipeTracker:
         return out
 
 
+    def tracked_ends(self) -> list[tuple[float, float]]:
+        """Where the tracking ended, in each direction: the last fresh position of the current pipe's
+        first pass (the first end, before it turned back) and of its second (the other end)."""
+        ends = []
+        for k in (self.pipe_first_pass, self.pipe_first_pass + 1):
+            last = max((p for p in self.positions if p.fresh and p.pass_index == k), key=lambda p: p.t, default=None)
+            if last is not None:
+                ends.append((last.north, last.east))
+        return ends
+
+
 def _first(sample: tuple[float, float]) -> float:
     return sample[0]
 
 
-def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[float, float]]:
-    """Order scattered positions along the pipe they lie on (see ``inspection_waypoints``)."""
+def _chain(points: list[tuple[float, float]], spacing: float,
+           ends: Sequence[tuple[float, float]] = ()) -> list[tuple[float, float]]:
+    """Order scattered positions along the pipe they lie on (see ``inspection_waypoints``). ``ends``:
+    where the tracking ended in each direction (both, or none)."""
     if len(points) < 2:
         return list(points)
     xy = np.asarray(points, dtype=float)
@@ -772,16 +787,28 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     sizes = np.array([len(m) for m in members])
     if len(med) < 2:
         return [(float(med[0, 0]), float(med[0, 1]))]
-    first = _chain_end(med)
-    order = [first]
-    left = set(range(len(med))) - {first}
-    while left:
-        last = med[order[-1]]
-        idx = np.fromiter(left, int)
-        d = np.hypot(med[idx, 0] - last[0], med[idx, 1] - last[1])
-        nxt = int(idx[int(np.argmin(d))])
-        order.append(nxt)
-        left.discard(nxt)
+    # Where the pipe's two ends lie near each other (a Z, a U; or brought together by the
+    # navigation's drift), the clusters close into a loop, its geometry alone puts the chain's start
+    # at the loop's widest gap (a bend in mid-pipe) and the route jumps from one end to the other.
+    # The tracking knows where it ended: where the geometry's start lies far from both of its
+    # ends, a chain grown from one of them to the other is kept if its length plus how far its
+    # two ends lie from the tracking's is less. (Before a GPS fix the two directions' positions
+    # can lie apart, side by side, and neither chain is clean: the fix's replanning decides.)
+    def cost(order: list[int]) -> float:
+        first, last = med[order[0]], med[order[-1]]
+        a, b = ends[0], ends[1]
+        miss = min(math.dist(first, a) + math.dist(last, b), math.dist(first, b) + math.dist(last, a))
+        return _length(med[order]) + miss
+
+    order = _greedy_chain(med, _chain_end(med))
+    loop = len(ends) == 2 and min(math.dist(med[order[0]], e) for e in ends) > END_FAR
+    for end, far_end in ((ends[0], ends[1]), (ends[1], ends[0])) if loop else ():
+        gap = np.hypot(med[:, 0] - end[0], med[:, 1] - end[1])
+        if float(gap.min()) <= END_HINT:
+            other = _greedy_chain(med, int(np.argmin(gap)))
+            # … and only a chain that runs from one of the tracking's ends to the other
+            if math.dist(med[other[-1]], far_end) <= 2 * END_FAR and cost(other) < cost(order) - END_HINT:
+                order = other
     chain = _drop_stray_ends(med[order], sizes[order])  # before the 2-opt, which would fold the route towards them
     chain = chain[_untangle(chain, list(range(len(chain))))]
     # Stray clusters (a false alarm inside the tracking gate): off the line of the two chain
@@ -807,6 +834,24 @@ def _chain(points: list[tuple[float, float]], spacing: float) -> list[tuple[floa
     if kept[-1] != len(chain) - 1:
         kept.append(len(chain) - 1)
     return [(float(chain[i, 0]), float(chain[i, 1])) for i in kept]
+
+
+def _greedy_chain(med: NDArray, first: int) -> list[int]:
+    """The clusters in the order a walk from ``first`` to the nearest one not yet visited takes."""
+    order = [first]
+    left = set(range(len(med))) - {first}
+    while left:
+        last = med[order[-1]]
+        idx = np.fromiter(left, int)
+        d = np.hypot(med[idx, 0] - last[0], med[idx, 1] - last[1])
+        nxt = int(idx[int(np.argmin(d))])
+        order.append(nxt)
+        left.discard(nxt)
+    return order
+
+
+def _length(points: NDArray) -> float:
+    return float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
 
 
 def _chain_end(med: NDArray) -> int:

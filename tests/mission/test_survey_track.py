@@ -176,3 +176,30 @@ def test_a_few_positions_on_no_line_still_give_a_route() -> None:
     assert len(route) >= 2
     lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
     assert all(lo[0] <= n <= hi[0] and lo[1] <= e <= hi[1] for n, e in route)
+
+
+def test_a_pipe_whose_ends_lie_close_is_chained_from_where_the_tracking_ended() -> None:
+    """Random hard site 800 + 6 (oracle, seed 1): a Z whose two ends lie 37 m apart, the stored
+    positions a gap wider than that at a corner (the local search's). The clusters closed into a
+    loop, the chain started at the corner's gap and the route jumped from one end to the other:
+    the middle leg was flown the wrong way round, turnabouts spent the restarts, imaged 0.76."""
+    rng = np.random.default_rng(3)
+    vertices = np.array([(0.0, 0.0), (-327.5, 5.1), (-293.0, -104.1), (19.7, 30.7)])
+    pts: list[tuple[float, float]] = []
+    for k, (a, b) in enumerate(zip(vertices[:-1], vertices[1:], strict=True)):
+        n = int(math.dist(a, b) / 1.5)
+        arcs = np.linspace(0.0, 1.0, n, endpoint=False)
+        if k == 2:
+            arcs = arcs[arcs * math.dist(a, b) > 45.0]  # 45 m of the last leg unseen past the corner
+        pts += [tuple(a + (b - a) * s + rng.normal(0.0, 0.5, 2)) for s in arcs]
+    pts.append(tuple(vertices[-1]))
+    loose = np.array(_chain(pts, 10.0))
+    assert np.hypot(*np.diff(loose, axis=0).T).max() < 40.0 and min(
+        math.dist(vertices[2], loose[0]), math.dist(vertices[2], loose[-1])) < 50.0  # the geometry alone: the corner
+    route = np.array(_chain(pts, 10.0, ends=[tuple(vertices[0] + (1.0, 1.0)), tuple(vertices[-1])]))
+    for end in (vertices[0], vertices[-1]):
+        assert min(math.dist(end, route[0]), math.dist(end, route[-1])) < 6.0, (route[0], route[-1])
+    assert _route_to(route, vertices[1]) < 2.8 and _route_to(route, vertices[2]) < 6.0  # (its gap cuts the second corner)
+    # ends far from every cluster, or only one of them, leave the chain to the geometry
+    assert np.allclose(np.array(_chain(pts, 10.0, ends=[(900.0, 900.0), (-900.0, 900.0)])), loose)
+    assert np.allclose(np.array(_chain(pts, 10.0, ends=[tuple(vertices[0])])), loose)
