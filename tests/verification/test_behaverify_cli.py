@@ -51,8 +51,10 @@ def test_cli_table_json_and_exit_codes(tmp_path: Path, capsys: pytest.CaptureFix
         assert code == 0
         data = json.loads(capsys.readouterr().out)
         assert set(data) == {"backend", "states", "transitions", "seconds", "properties", "notes", "code"}
-        # the toy offers no harness for its leaves and inputs: nothing is checked, and it says so
-        assert data["code"]["ok"] and "leaves" not in data["code"] and len(data["code"]["notes"]) == 2
+        # the toy offers no harness for its leaves and inputs, and no acceptance flights: nothing is
+        # checked, and it says so
+        assert data["code"]["ok"] and "leaves" not in data["code"] and "flights" not in data["code"]
+        assert len(data["code"]["notes"]) == 3 and "acceptance_flights" in data["code"]["notes"][2]
         assert data["backend"] == backend and data["states"] > 0
         assert data["properties"][0]["holds"] is True and data["properties"][0]["counterexample"] is None
     assert cli.run(_args("--toy", "--property", "G(batteryLow ->")) == 2
