@@ -69,7 +69,8 @@ ROUTE_TOLERANCE = 1.5  # m an inspection leg may pass beside the positions it sk
 BEND_ANGLE = math.radians(20.0)  # legs turning more than this either side of a gap in the positions meet at a bend
 ON_LINE = 5.0  # m: a stored position this far from the line of its neighbours is an outlier
 END_HINT = 10.0  # m: a cluster this close to where the tracking ended may start the route …
-END_FAR = 30.0  # m: … where the one its geometry gives lies this far from both ends (a loop's gap)
+END_FAR = 30.0  # m: … where the one its geometry gives lies this far from both ends (a loop's gap) …
+END_FINISH = 60.0  # m: … and the chain grown from there finishes this close to the other end
 STRAIGHT_WINDOW = 50.0  # m of route either side of a cluster that say whether the pipe runs straight there
 STRAIGHT_SPREAD = 1.5  # m: the median distance of those clusters, each side, from their common line when it does
 STRAIGHT_INLIER = 2.0  # m: … and those within this of it fix the line
@@ -742,7 +743,6 @@ class PipeTracker:
             out.append(extend_line(out[-2], out[-1], END_OVERSHOOT))
         return out
 
-
     def tracked_ends(self) -> list[tuple[float, float]]:
         """Where the tracking ended, in each direction: the last fresh position of the current pipe's
         first pass (the first end, before it turned back) and of its second (the other end)."""
@@ -807,7 +807,7 @@ def _chain(points: list[tuple[float, float]], spacing: float,
         if float(gap.min()) <= END_HINT:
             other = _greedy_chain(med, int(np.argmin(gap)))
             # … and only a chain that runs from one of the tracking's ends to the other
-            if math.dist(med[other[-1]], far_end) <= 2 * END_FAR and cost(other) < cost(order) - END_HINT:
+            if math.dist(med[other[-1]], far_end) <= END_FINISH and cost(other) < cost(order) - END_HINT:
                 order = other
     chain = _drop_stray_ends(med[order], sizes[order])  # before the 2-opt, which would fold the route towards them
     chain = chain[_untangle(chain, list(range(len(chain))))]
