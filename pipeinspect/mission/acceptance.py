@@ -20,11 +20,11 @@ import math
 import tempfile
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from pipeinspect import resources
+from pipeinspect.verification.code_check import FlightResult
 
 FOLDER = "acceptance"
 SEED = 1
@@ -35,20 +35,6 @@ FAILSAFE_WITHIN = 120.0  # s from the fault to the fail-safe's end state
 # m the vehicle may end from where the fail-safe fired: the surfacing Goto runs straight ahead far
 # enough for the climb (~55 m from 20 m depth), then station keeping holds it within 20 m
 FAILSAFE_DRIFT = 100.0
-
-
-@dataclass
-class FlightResult:
-    name: str
-    problems: list[str] = field(default_factory=list)
-    summary: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return not self.problems
-
-    def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "ok": self.ok, "problems": self.problems, **self.summary}
 
 
 def _completes(m: dict[str, Any], run: Any) -> list[str]:

@@ -25,8 +25,9 @@ from pipeinspect.config.scenario import Scenario
 from pipeinspect.geo import LocalFrame
 from pipeinspect.guidance.maneuvers import Rows, rows_waypoints
 from pipeinspect.mission import keys
-from pipeinspect.mission.acceptance import FlightResult
-from pipeinspect.mission.acceptance import acceptance_flights as fly_acceptance
+from pipeinspect.mission.acceptance import (
+    acceptance_flights as acceptance_flights,  # the tree module's flights
+)
 from pipeinspect.mission.behaviours.actions import (
     ApproachPipe,
     InspectSegments,
@@ -896,11 +897,6 @@ def input_subject(mutation: TreeMutation | None = None) -> tuple[MissionInputHar
     meanings of the inputs they write (:mod:`pipeinspect.mission.meanings`)."""
     root, ctx = _fresh_tree("inputs", mutation)
     return MissionInputHarness(root, ctx), mission_input_meanings(ctx)
-
-
-def acceptance_flights() -> list[FlightResult]:
-    """The mission flown on the short scenarios of :mod:`pipeinspect.mission.acceptance`, each checked."""
-    return fly_acceptance()
 
 
 def _fresh_tree(use: str, mutation: TreeMutation | None) -> tuple[py_trees.behaviour.Behaviour, MissionContext]:

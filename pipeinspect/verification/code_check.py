@@ -6,7 +6,7 @@ input means what the properties take it to mean (:mod:`.inputs`). A tree module 
 harnesses for that as ``conformance_subject()`` and ``input_subject()`` (the mission's are in
 :mod:`pipeinspect.mission.verification_model`); a tree without them is not checked, and the
 report says so. Neither sees how well a leaf flies; a module may also offer
-``acceptance_flights()`` (results with ``name``, ``problems``, ``to_json()``): the tree flown on
+``acceptance_flights()`` (a list of :class:`FlightResult`): the tree flown on
 short scenarios and held to what it must achieve there (the mission's:
 :mod:`pipeinspect.mission.acceptance`).
 """
@@ -23,15 +23,19 @@ from .inputs import InputReport, check_inputs
 
 
 @dataclass
-class RaisedFlights:
-    """What the report holds when a tree module's ``acceptance_flights()`` itself raised."""
+class FlightResult:
+    """One acceptance flight: its name, what it did not achieve (empty: it passed), a summary of the run."""
 
     name: str
-    problems: list[str]
-    ok: bool = False
+    problems: list[str] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
 
     def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "ok": False, "problems": self.problems}
+        return {"name": self.name, "ok": self.ok, "problems": self.problems, **self.summary}
 
 
 @dataclass
@@ -40,7 +44,7 @@ class CodeReport:
     inputs: InputReport | None
     seconds: float
     notes: list[str] = field(default_factory=list)
-    flights: list[Any] | None = None
+    flights: list[FlightResult] | None = None
 
     @property
     def ok(self) -> bool:
@@ -109,7 +113,7 @@ def check_code(module: ModuleType, ticks: int, seed: int = 0, flights: bool = Tr
         try:
             flown = list(offered())
         except Exception as err:  # the tree module's own flights broke: a finding, not verify's crash
-            flown = [RaisedFlights("acceptance_flights", [f"raised {type(err).__name__}: {err}"])]
+            flown = [FlightResult("acceptance_flights", [f"raised {type(err).__name__}: {err}"])]
     elif flights:
         notes.append(f"{module.__name__} has no acceptance_flights(): the tree was not flown")
     return CodeReport(leaves, inputs, time.perf_counter() - t0, notes, flown)
