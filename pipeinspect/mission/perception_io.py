@@ -73,7 +73,7 @@ class SonarDetectorPerception:
     def flush(self) -> None:
         if not self.poses:
             return
-        pings = self.sonar.pings([p for p, _ in self.poses], [e for _, e in self.poses])
+        pings = self.sonar.pings([p for p, _ in self.poses], [e for _, e in self.poses], copy=False)  # on_step's snapshots
         self.poses.clear()
         for ping in pings:
             for listener in self.ping_listeners:

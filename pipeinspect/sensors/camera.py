@@ -20,6 +20,7 @@ down, z optical axis) with image-up = forward. ``T_BS`` maps body points to sens
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,16 +71,32 @@ R_BS = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # columns
 
 @dataclass
 class CameraFrame:
-    """One rendered frame; ``pipe_along`` maps pipeline name → imaged along-pipe distances (m)."""
+    """One rendered frame; ``pipe_along`` maps pipeline name → imaged along-pipe distances (m).
+
+    The colour image is shaded when ``rgb`` is first read: the mission itself uses only the
+    segmentation and depth, so a run with no recorder or report reading the pixels never pays for
+    colouring them. The pixels are the same whenever they are read (the shading is a pure function
+    of what the frame holds; the sensor noise is drawn when the frame is made).
+    """
 
     t: float
-    rgb: NDArray[np.uint8]
     segmentation: NDArray[np.uint8]
     depth: NDArray[np.float32]
     K: NDArray[np.float64]
     T_BS: NDArray[np.float64]
     pose: VehicleState
     pipe_along: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    shade: Callable[[], NDArray[np.uint8]] | None = field(default=None, repr=False, compare=False)
+    _rgb: NDArray[np.uint8] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def rgb(self) -> NDArray[np.uint8]:
+        """(H, W, 3) uint8 colour image."""
+        if self._rgb is None:
+            if self.shade is None:
+                raise ValueError("CameraFrame has neither pixels nor a way to shade them")
+            self._rgb, self.shade = self.shade(), None
+        return self._rgb
 
 
 class DownwardCamera:
@@ -150,15 +167,8 @@ class DownwardCamera:
         tex = self.texture.sample_lines(pn, pe)
         depth = (t - tex.relief / denom).astype(np.float32)  # the surface is ``relief`` above the plane
         label = tex.label.copy() if image else tex.label
-        albedo = self._seabed_albedo(tex.reflectivity, pn, pe) if image else None
-        if albedo is not None:
-            rock = label == LABEL_ROCK
-            if rock.any():
-                rn, re = pn[rock], pe[rock]
-                mottle = value_noise(rn, re, 0.12, self.texture.seed ^ 0x70CC) + np.float32(0.5) * value_noise(
-                    rn, re, 0.035, self.texture.seed ^ 0x0C07)
-                albedo[rock] = _ROCK * (np.float32(0.95) + np.float32(0.3) * mottle)[:, None]
         pipe_along: dict[str, NDArray[np.float64]] = {}
+        pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64]]] = []  # (flat index, along), in pipe order
         for pipe in self.world.pipelines:
             hit = self._pipe_hits(pipe, c, d, pn, pe, depth)
             if hit is None:
@@ -169,20 +179,39 @@ class DownwardCamera:
                 continue
             idx, hit_t, along = idx[on], hit_t[on], along[on]
             depth.ravel()[idx] = hit_t
-            if albedo is not None:
+            if image:
                 label.ravel()[idx] = LABELS["pipe"]
-                growth = self._growth(along)
-                albedo.reshape(-1, 3)[idx] = _PIPE * (1.0 - growth[:, None]) + _GROWTH * growth[:, None]
+                pipe_pixels.append((idx, along))
             seen = hit_t * self._norm.ravel()[idx] <= self.spec.visibility_m
             if seen.any():
                 pipe_along[pipe.name] = np.unique(np.round(along[seen] / ALONG_RES)) * ALONG_RES
-        if albedo is None:
+        if not image:
             return pipe_along
         rng_m = depth * self._norm
         label[rng_m > self.spec.visibility_m] = LABELS["water"]
-        rgb = self._shade(depth, rng_m, albedo, d0)
-        return CameraFrame(pose.t, rgb, label.astype(np.uint8), depth, self.K.copy(), self.T_BS.copy(),
-                           pose.copy(), pipe_along)
+        noise = self._noise(rng_m.size * 3) if self.rng is not None and self.spec.noise_sigma > 0.0 else None
+        rock = tex.label == LABEL_ROCK
+
+        def shade() -> NDArray[np.uint8]:
+            albedo = self._albedo(tex.reflectivity, pn, pe, rock, pipe_pixels)
+            return self._shade(depth, rng_m, albedo, d0, noise)
+
+        return CameraFrame(pose.t, label.astype(np.uint8), depth, self.K.copy(), self.T_BS.copy(), pose.copy(),
+                           pipe_along, shade)
+
+    def _albedo(self, refl: NDArray[np.float32], pn: NDArray[np.float64], pe: NDArray[np.float64],
+                rock: NDArray[np.bool_], pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64]]]) -> NDArray[np.float32]:
+        """Per-pixel colour before lighting: sediment, mottled rocks, the pipes' coating and growth."""
+        albedo = self._seabed_albedo(refl, pn, pe)
+        if rock.any():
+            rn, re = pn[rock], pe[rock]
+            mottle = value_noise(rn, re, 0.12, self.texture.seed ^ 0x70CC) + np.float32(0.5) * value_noise(
+                rn, re, 0.035, self.texture.seed ^ 0x0C07)
+            albedo[rock] = _ROCK * (np.float32(0.95) + np.float32(0.3) * mottle)[:, None]
+        for idx, along in pipe_pixels:
+            growth = self._growth(along)
+            albedo.reshape(-1, 3)[idx] = _PIPE * (1.0 - growth[:, None]) + _GROWTH * growth[:, None]
+        return albedo
 
     def _seabed_albedo(self, refl: NDArray[np.float32], pn: NDArray[np.float64], pe: NDArray[np.float64]) -> NDArray[np.float32]:
         """Sediment colour from the reflectivity patches, with hashed grain detail (world-fixed)."""
@@ -199,7 +228,7 @@ class DownwardCamera:
         return (0.45 * g * g).astype(np.float32)
 
     def _shade(self, depth: NDArray[np.float32], rng_m: NDArray[np.float32], albedo: NDArray[np.float32],
-               seabed_depth: float) -> NDArray[np.uint8]:
+               seabed_depth: float, noise: NDArray[np.float32] | None = None) -> NDArray[np.uint8]:
         """Lambert under the lamp, two-way attenuation, down-welling light, backscatter veil."""
         f32 = np.float32
         # Surface normal from the depth image: slope = depth change per metre of footprint.
@@ -233,8 +262,8 @@ class DownwardCamera:
         np.subtract(f32(1.0), att, out=att)
         att *= _VEIL
         lin += att
-        if self.rng is not None and self.spec.noise_sigma > 0.0:
-            lin += self._noise(lin.size).reshape(lin.shape)
+        if noise is not None:
+            lin += noise.reshape(lin.shape)
         lin *= f32(_LUT_SIZE - 1)
         np.clip(lin, 0.0, _LUT_SIZE - 1, out=lin)
         return _GAMMA_LUT[lin.astype(np.int32)]

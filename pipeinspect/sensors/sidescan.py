@@ -45,6 +45,8 @@ from pipeinspect.world.world import World
 SOUND_SPEED = 1500.0  # m/s
 SIDES = ("port", "starboard")
 _BLOCK = 32  # pings simulated together (vectorisation over the block)
+_SECTION = np.linspace(0.0, 2.0 * math.pi, 181)  # the pipe's cross-section, sampled for its near face
+_SECTION_COS, _SECTION_SIN = np.cos(_SECTION), np.sin(_SECTION)
 _NEAREST_CHUNK = 16384  # sonar points per nearest-pipe-point query
 _PIPE_REFLECTIVITY = 3.0  # coated steel vs sand
 _SPECULAR = 4.0  # weight of the specular lobe relative to Lambert
@@ -146,7 +148,7 @@ class PingBuffer:
     def flush(self) -> list[Ping]:
         if not self._poses:
             return []
-        out = self.sonar.pings(self._poses, self._ests)
+        out = self.sonar.pings(self._poses, self._ests, copy=False)  # add() made the copies
         self._poses, self._ests = [], []
         return out
 
@@ -189,17 +191,21 @@ class SideScanSonar:
     def ping(self, pose: VehicleState, est: VehicleState | None = None) -> Ping:
         return self.pings([pose], [est])[0]
 
-    def pings(self, poses: Sequence[VehicleState], ests: Sequence[VehicleState | None] | None = None) -> list[Ping]:
-        """Simulate many pings at once (faster per ping); ``ests`` only become metadata."""
+    def pings(self, poses: Sequence[VehicleState], ests: Sequence[VehicleState | None] | None = None,
+              copy: bool = True) -> list[Ping]:
+        """Simulate many pings at once (faster per ping); ``ests`` only become metadata.
+
+        Each ping keeps a copy of its pose and estimate; ``copy=False`` keeps the objects given,
+        for callers that pass snapshots no one changes afterwards."""
         est_list: Sequence[VehicleState | None] = ests if ests is not None else [None] * len(poses)
         if len(est_list) != len(poses):
             raise ValueError(f"pings: {len(poses)} poses but {len(est_list)} estimates")
         out: list[Ping] = []
         for i in range(0, len(poses), _BLOCK):
-            out.extend(self._block(poses[i : i + _BLOCK], est_list[i : i + _BLOCK]))
+            out.extend(self._block(poses[i : i + _BLOCK], est_list[i : i + _BLOCK], copy))
         return out
 
-    def _block(self, poses: Sequence[VehicleState], ests: Sequence[VehicleState | None]) -> list[Ping]:
+    def _block(self, poses: Sequence[VehicleState], ests: Sequence[VehicleState | None], copy: bool) -> list[Ping]:
         p = len(poses)
         n_bins = self.n
         g = self.n * self.spec.oversample
@@ -258,16 +264,20 @@ class SideScanSonar:
         q = (dep - axis) * f32(1.0 / self.beam_vertical)
         beam = np.exp(f32(-4.0 * math.log(2.0)) * q * q) + f32(_SIDELOBE)
         energy = bs * beam * width * lit
-        bins = (r / self.dr).astype(np.int64)
-        ok = bins < n_bins
-        rows = np.broadcast_to(np.arange(2 * p)[:, None], bins.shape)
-        flat = np.bincount((rows * n_bins + bins)[ok], weights=energy[ok], minlength=2 * p * n_bins)
-        img = self._receiver(flat.reshape(2 * p, n_bins), a[:, 0], depth2, side, phi2)
+        # Echoes beyond the range fall into one extra bin per row, dropped after summing (the same
+        # sums, in the same order, as leaving them out first).
+        bins = np.minimum((r / self.dr).astype(np.int64), n_bins)
+        bins += np.arange(2 * p)[:, None] * (n_bins + 1)
+        flat = np.bincount(bins.ravel(), weights=energy.ravel(), minlength=2 * p * (n_bins + 1))
+        img = self._receiver(flat.reshape(2 * p, n_bins + 1)[:, :n_bins], a[:, 0], depth2, side, phi2)
         truths = self._georeference(truths)
         out = []
         for i, pose in enumerate(poses):
             truth = {"port": truths[i], "starboard": truths[p + i]}
-            out.append(Ping(pose.t, img[i], img[p + i], self.range, self.n, pose.copy(), _copy(ests[i]), truth))
+            est = ests[i]
+            if copy:
+                pose, est = pose.copy(), _copy(est)
+            out.append(Ping(pose.t, img[i], img[p + i], self.range, self.n, pose, est, truth))
         return out
 
     def _georeference(self, truths: list[PipeTruth | None]) -> list[PipeTruth | None]:
@@ -313,8 +323,9 @@ class SideScanSonar:
         # Where each candidate row can touch the pipe; then one nearest-point query for all of them
         # (element-wise, so the same numbers as row by row) instead of one per row.
         plan: list[tuple[int, int, int, tuple[float, float, float] | None]] = []
-        for row in (int(r) for r in np.nonzero(dist < margin)[0]):
-            cross = _crossing(north[row], east[row], dn[row, 0], de[row, 0], y_max[row], pipe)
+        rows = np.nonzero(dist < margin)[0]
+        crossings = _crossings(north[rows], east[rows], dn[rows, 0], de[rows, 0], y_max[rows], pipe)
+        for row, cross in zip((int(r) for r in rows), crossings, strict=True):
             # Only the stretch of the line near a clean crossing can touch the pipe.
             lo, hi = 0, y.shape[1]
             if cross is not None and cross[2] > 0.2:
@@ -356,9 +367,8 @@ class SideScanSonar:
             seabed = self.world.bathymetry.depth_at(north[row] + yc * dn[row, 0], east[row] + yc * de[row, 0])
             hc = seabed - depth[row]  # sonar height above the local seabed level
             # Near face: closest point of the pipe's section in the ping plane (an ellipse).
-            t = np.linspace(0.0, 2.0 * math.pi, 181)
-            sy = yc + (rho / max(sin_a, 0.05)) * np.cos(t)
-            sz = zc_c + rho * np.sin(t)
+            sy = yc + (rho / max(sin_a, 0.05)) * _SECTION_COS
+            sz = zc_c + rho * _SECTION_SIN
             keep = sz >= 0.0
             rs = np.hypot(sy[keep], hc - sz[keep])
             r_near = float(rs.min())
@@ -377,26 +387,29 @@ def _copy(s: VehicleState | None) -> VehicleState | None:
     return None if s is None else s.copy()
 
 
-def _crossing(
-    n0: float, e0: float, dn: float, de: float, length: float, pipe: PipelineModel
-) -> tuple[float, float, float] | None:
-    """Nearest crossing of the ray (n0,e0)+t(dn,de), 0≤t≤length, with the pipe polyline.
+def _crossings(
+    n0: NDArray[np.float64], e0: NDArray[np.float64], dn: NDArray[np.float64], de: NDArray[np.float64],
+    length: NDArray[np.float64], pipe: PipelineModel,
+) -> list[tuple[float, float, float] | None]:
+    """Per row, the nearest crossing of the ray (n0,e0)+t(dn,de), 0≤t≤length, with the pipe polyline.
 
-    Returns (t, along-pipe distance, |sin| of the crossing angle) or None.
+    Each is (t, along-pipe distance, |sin| of the crossing angle), or None.
     """
-    p0 = pipe.points[:-1]
-    sd = pipe.seg_dir
-    wn = p0[:, 0] - n0
-    we = p0[:, 1] - e0
-    den = dn * sd[:, 1] - de * sd[:, 0]  # cross(ray, seg)
+    if not len(n0):
+        return []
+    p0 = pipe.points[:-1][None, :, :]
+    sd = pipe.seg_dir[None, :, :]
+    wn = p0[..., 0] - n0[:, None]
+    we = p0[..., 1] - e0[:, None]
+    dn, de = dn[:, None], de[:, None]
+    den = dn * sd[..., 1] - de * sd[..., 0]  # cross(ray, seg)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (wn * sd[:, 1] - we * sd[:, 0]) / den
+        t = (wn * sd[..., 1] - we * sd[..., 0]) / den
         s = (wn * de - we * dn) / den
-    ok = (np.abs(den) > 1e-9) & (t >= 0.0) & (t <= length) & (s >= 0.0) & (s <= pipe.seg_len)
-    if not ok.any():
-        return None
-    i = int(np.argmin(np.where(ok, t, np.inf)))
-    return float(t[i]), float(pipe.cum[i] + s[i]), float(abs(den[i]))
+    ok = (np.abs(den) > 1e-9) & (t >= 0.0) & (t <= length[:, None]) & (s >= 0.0) & (s <= pipe.seg_len[None, :])
+    first = np.argmin(np.where(ok, t, np.inf), axis=1)
+    return [(float(t[r, i]), float(pipe.cum[i] + s[r, i]), float(abs(den[r, i]))) if ok[r, i] else None
+            for r, i in enumerate(first.tolist())]
 
 
 def _segment_polyline_distance(

@@ -139,8 +139,11 @@ class SeabedTexture:
         seg = np.minimum(np.arange(n.shape[1]) // stride, len(cols) - 2)
         lo, hi = cols[seg], cols[seg + 1]
         w = ((np.arange(n.shape[1]) - lo) / (hi - lo)).astype(np.float32)
-        sediment = sed_c[:, seg] + w * (sed_c[:, seg + 1] - sed_c[:, seg])
-        warp = warp_c[:, :, seg] + w * (warp_c[:, :, seg + 1] - warp_c[:, :, seg])
+        # ``seg`` runs in steps: repeating each knot value (and difference) its count of points is
+        # ``a[seg] + w·(a[seg + 1] − a[seg])`` with the same numbers, without gathering every point.
+        counts = np.bincount(seg, minlength=len(cols) - 1)
+        sediment = np.repeat(sed_c[:, :-1], counts, axis=-1) + w * np.repeat(np.diff(sed_c, axis=-1), counts, axis=-1)
+        warp = np.repeat(warp_c[..., :-1], counts, axis=-1) + w * np.repeat(np.diff(warp_c, axis=-1), counts, axis=-1)
         return self._finish(n, e, sediment, warp)
 
     def _smooth(self, n: F64, e: F64) -> tuple[F32, F32]:
@@ -214,12 +217,17 @@ class SeabedTexture:
         ang = np.arctan2(dv, du)
         ph = np.float32(2.0 * math.pi) * hash_unit(h2 ^ np.uint32(0x9E3779B9))
         d2 = d2 * (np.float32(1.0) + np.float32(0.18) * np.sin(np.float32(3.0) * ang + ph))
+        ins = d2 < 1.0
+        # Only points on a rock get its surface (most of a rock's cell is bare seabed).
+        on = np.nonzero(ins)[0]
+        n_on, e_on = n[idx][on], e[idx][on]
+        radius, d2 = radius[on], d2[on]
         dome = np.float32(0.55) * radius * np.sqrt(np.maximum(np.float32(1.0) - d2, np.float32(0.0)))
         # Knobbly surface: small-scale noise, fading to zero at the rim so the edge stays continuous.
-        knob = value_noise(n[idx], e[idx], 0.18, self._salts[6] ^ 0x5A5A) + np.float32(0.5) * value_noise(
-            n[idx], e[idx], 0.07, self._salts[5] ^ 0xA5A5)
+        knob = value_noise(n_on, e_on, 0.18, self._salts[6] ^ 0x5A5A) + np.float32(0.5) * value_noise(
+            n_on, e_on, 0.07, self._salts[5] ^ 0xA5A5)
         dome = dome + np.float32(0.05) * radius * knob * np.sqrt(np.maximum(np.float32(1.0) - d2, np.float32(0.0)))
-        ins = d2 < 1.0
-        height[idx] = np.where(ins, dome, np.float32(-np.inf))
-        inside[idx] = ins
+        rock_idx = tuple(i[on] for i in idx)
+        height[rock_idx] = dome
+        inside[rock_idx] = True
         return height, inside
