@@ -471,13 +471,15 @@ class PipeTracker:
                 # Beyond the rings only the probe's corridor along the lost line counts: a wider
                 # circle would let clutter far to the side (a canyon wall) start a phantom track.
                 return False  # (the survey, back after a sighting was lost, searches everywhere)
-            return self._track_distance(n, e) > SEARCH_EXCLUDE + self._drift_since_fresh()
+            return self._track_distance(n, e) > max(SEARCH_EXCLUDE, self._drift_since_fresh())
         return self._along(n, e) >= -ALONG_MARGIN and abs(self._cross(n, e)) <= CROSS_TRACKING
 
     def _drift_since_fresh(self) -> float:
         """How far the navigation frame may have drifted since the last fresh position: the pipe
-        tracked so far, seen again after a long search, lies that much off where it was stored, and
-        must still count as old pipe (else each return to the end finds "new" pipe beyond it, for ever)."""
+        tracked so far, seen again after a long search, lies up to that much off where it was stored,
+        and must still count as old pipe (else each return to the end finds "new" pipe beyond it, for
+        ever). It widens the search's exclusion only beyond SEARCH_EXCLUDE: near a sharp bend the
+        continuation's first detections lie just outside it, and a few metres more would miss them."""
         if self.last_fresh_time is None or not self.odometry or self.drift_rate <= 0.0:
             return 0.0
         return self.drift_rate * (self.odometry[-1][1] - self._distance_at(self.last_fresh_time))

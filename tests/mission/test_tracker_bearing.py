@@ -160,7 +160,7 @@ def test_the_tracked_end_seen_again_after_a_long_search_is_old_pipe_under_drift(
     """bend_70_left at 3 % drift: after each search at the pipe's end the frame had drifted
     ~15 m, so the end, seen again, lay beyond the stored one and counted as new pipe; the tracking
     went on "progressing" past the same end for 8 h, submerged, the error reaching 1.2 km. The
-    search's exclusion of the tracked stretch now widens by the drift possible since it was seen."""
+    search's exclusion of the tracked stretch now reaches as far as the drift possible since it was seen."""
     def tracked(drift_rate: float) -> PipeTracker:
         tr = PipeTracker(Mission(), drift_rate=drift_rate)
         for k in range(30):  # tracked north along east = 0, to its end at north 116
@@ -173,8 +173,8 @@ def test_the_tracked_end_seen_again_after_a_long_search_is_old_pipe_under_drift(
             tr.log_odometry(30.0 + 10.0 * k, 116.0 + 5.0 * math.sin(k), 10.0 * math.cos(k) * (k % 2), 10.0)
         return tr
 
-    shifted = (131.0, 1.0)  # the end, 15 m on in the drifted frame
+    shifted = (136.0, 1.0)  # the end, 20 m on in the drifted frame (30 m possible)
     drifting, steady = tracked(0.03), tracked(0.0)
     assert not drifting._is_fresh(*shifted, searching=True)
-    assert steady._is_fresh(*shifted, searching=True)  # without drift 15 m past the end is new pipe
-    assert drifting._is_fresh(150.0, 0.5, searching=True)  # beyond the drift's reach it still is
+    assert steady._is_fresh(*shifted, searching=True)  # without drift 20 m past the end is new pipe
+    assert drifting._is_fresh(160.0, 0.5, searching=True)  # beyond the drift's reach it still is
