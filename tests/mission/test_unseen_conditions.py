@@ -181,6 +181,32 @@ def test_drift_with_popups_keeps_the_inspection_over_the_pipe(tmp_path: Path) ->
     assert m["track_rms_m"] is not None and m["track_rms_m"] <= 1.5, m["track_rms_m"]
 
 
+def test_at_three_percent_drift_the_tracking_ends_and_the_vehicle_surfaces(tmp_path: Path) -> None:
+    """The suite's 70° bend with an INS drifting 3 % of the distance (no DVL). Each search at the
+    pipe's end lasted long enough for the frame to drift past the end's stored position, so the
+    end seen again counted as new pipe: tracking went on past the same end for 8 h, never
+    surfacing, and the navigation error reached 1.2 km.
+
+    Before: ``time limit`` at 28,800 s in the tracking phase, not surfaced (seed 1). Now the
+    tracking ends, the pipe is inspected (imaged 0.42: at 3 % the pass itself drifts off it) and
+    the vehicle ends surfaced in station keeping."""
+    sc = scenario(
+        origin={"lat": 29.15, "lon": -89.9},
+        seabed={"kind": "constant", "depth": 20.0, "sand_ripple_height": 0.05},
+        pipelines=[{"name": "flowline", "points": [[200.0, 100.0], [600.0, 245.6], [792.8, 15.8]], "diameter": 0.35}],
+        survey_area={"north": 0.0, "east": -300.0, "bearing": 0.0, "length": 1100.0, "width": 900.0},
+        current={"north": 0.10, "east": 0.05},
+        vehicle={"start": [0.0, -280.0], "start_heading": 0.0,
+                 "navigation": {"drift_fraction": 0.03, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 28800.0, "pipelines": "first"},
+    )
+    m = run(sc, tmp_path, seed=1)
+    assert m["outcome"] != "time limit", m["outcome_reason"]
+    assert m["ended_surfaced_station_keeping"]
+    assert m["mission_time_s"] is not None and m["mission_time_s"] < 15000.0, m["mission_time_s"]
+    assert m["imaged_fraction"] > 0.3, m["imaged_fraction"]
+
+
 def test_a_cross_current_leaves_no_steady_offset_on_the_inspection(tmp_path: Path) -> None:
     """0.6 m/s straight across the pipe: the inspection flies over it.
 
