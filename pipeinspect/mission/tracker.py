@@ -97,6 +97,10 @@ BEARING_TOL = math.radians(15.0)  # how far the directions of confirming detecti
 BEARING_RADIUS = 110.0  # m: the two sides of one steep crossing may lie this far apart
 BEARING_LINE_SLOPE = 0.08  # m of extra line tolerance per m of separation (direction noise)
 SEARCH_EXCLUDE = 12.0  # m: while searching, a detection this close to the pass's track is old pipe
+# Returns to the last known position (the first end) in one pass after which a sighting no longer
+# resumes the tracking: at 3 % drift each return found the end "further on" in the drifted frame,
+# tracked it, lost it, returned, for 8 h (bend_70_left), never reversing or surfacing.
+MAX_RETURNS = 3
 KNOWN_GATE = 12.0  # m: a detection this close to an inspected pipe's line is that pipe, plus the drift below
 KNOWN_GATE_MAX = 40.0  # m: never wider (PARALLEL_OFFSET: a pipe beside an inspected one this far off is another pipe)
 DRIFT_SPAN_MIN = 200.0  # m submerged between two fixes for their jump to measure the navigation's drift rate
@@ -149,6 +153,7 @@ class PipeTracker:
     side: float = 0.0  # +1: vehicle tracks on the pipe's right (of direction), -1 left, 0 undecided
     end_to_end: bool = False
     search_deadline: float | None = None  # set by the local search: when its pattern is over
+    returns: int = 0  # returns to the last known position begun in this pass (see MAX_RETURNS)
     reach: float = 160.0  # m from the frontier within which a search may find the continuation
     probe_reach: float = 0.0  # … and m ahead along the lost line (within CROSS_SEARCHING of it): the search's probe leg
     surveying: bool = True  # the survey is running (set per tick from the phase)
@@ -308,6 +313,7 @@ class PipeTracker:
         self.pipe_first_pass = self.pass_index
         self.direction = self.frontier = self.last_fresh_time = None
         self.search_started = self.search_deadline = None
+        self.returns = 0
         self.side = 0.0
         self.end_to_end = False
         self.leg_since = -math.inf
@@ -462,6 +468,8 @@ class PipeTracker:
     def _is_fresh(self, n: float, e: float, searching: bool) -> bool:
         if self.frontier is None or self.direction is None:
             return True
+        if searching and not self.surveying and self.returns >= MAX_RETURNS:
+            return False  # the end was returned to MAX_RETURNS times: this return is flown to its end
         if searching:
             # The continuation may leave the last detection in any direction (a bend, an S-bend,
             # after a buried stretch): anything within reach that is not the pipe this pass has
@@ -471,18 +479,8 @@ class PipeTracker:
                 # Beyond the rings only the probe's corridor along the lost line counts: a wider
                 # circle would let clutter far to the side (a canyon wall) start a phantom track.
                 return False  # (the survey, back after a sighting was lost, searches everywhere)
-            return self._track_distance(n, e) > max(SEARCH_EXCLUDE, self._drift_since_fresh())
+            return self._track_distance(n, e) > SEARCH_EXCLUDE
         return self._along(n, e) >= -ALONG_MARGIN and abs(self._cross(n, e)) <= CROSS_TRACKING
-
-    def _drift_since_fresh(self) -> float:
-        """How far the navigation frame may have drifted since the last fresh position: the pipe
-        tracked so far, seen again after a long search, lies up to that much off where it was stored,
-        and must still count as old pipe (else each return to the end finds "new" pipe beyond it, for
-        ever). It widens the search's exclusion only beyond SEARCH_EXCLUDE: near a sharp bend the
-        continuation's first detections lie just outside it, and a few metres more would miss them."""
-        if self.last_fresh_time is None or not self.odometry or self.drift_rate <= 0.0:
-            return 0.0
-        return self.drift_rate * (self.odometry[-1][1] - self._distance_at(self.last_fresh_time))
 
     def _track_distance(self, n: float, e: float) -> float:
         """Distance to the nearest fresh position of this pass (the pipe already tracked)."""
@@ -608,6 +606,7 @@ class PipeTracker:
         self.search_started = None
         self.search_deadline = None
         self.leg_since = -math.inf
+        self.returns = 0
 
     # -- navigation fixes ---------------------------------------------------------------
     def log_odometry(self, t: float, north: float, east: float, depth: float, surface_depth: float = 0.5) -> None:

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from pipeinspect.config.scenario import Mission
-from pipeinspect.mission.tracker import PipeTracker
+from pipeinspect.mission.tracker import MAX_RETURNS, PipeTracker
 
 
 @dataclass(frozen=True)
@@ -156,25 +156,22 @@ def test_a_search_rings_positions_leave_the_route_to_straight_runs() -> None:
     assert sum(1 for _, e in route if e >= 115.0) == 4  # … the ones beyond the straight run stay
 
 
-def test_the_tracked_end_seen_again_after_a_long_search_is_old_pipe_under_drift() -> None:
-    """bend_70_left at 3 % drift: after each search at the pipe's end the frame had drifted
-    ~15 m, so the end, seen again, lay beyond the stored one and counted as new pipe; the tracking
-    went on "progressing" past the same end for 8 h, submerged, the error reaching 1.2 km. The
-    search's exclusion of the tracked stretch now reaches as far as the drift possible since it was seen."""
-    def tracked(drift_rate: float) -> PipeTracker:
-        tr = PipeTracker(Mission(), drift_rate=drift_rate)
-        for k in range(30):  # tracked north along east = 0, to its end at north 116
-            tr.log_odometry(float(k), 4.0 * k, 0.0, 10.0)
-            tr.add(Det(float(k), 4.0 * k, 0.0, 0.0), float(k))
-            if tr.frontier is not None and tr.side == 0.0:
-                tr.start_tracking(0.0, 20.0, 0.0)
-        tr.surveying = False
-        for k in range(1, 101):  # 1,000 m of local search and return, no fix
-            tr.log_odometry(30.0 + 10.0 * k, 116.0 + 5.0 * math.sin(k), 10.0 * math.cos(k) * (k % 2), 10.0)
-        return tr
-
-    shifted = (136.0, 1.0)  # the end, 20 m on in the drifted frame (30 m possible)
-    drifting, steady = tracked(0.03), tracked(0.0)
-    assert not drifting._is_fresh(*shifted, searching=True)
-    assert steady._is_fresh(*shifted, searching=True)  # without drift 20 m past the end is new pipe
-    assert drifting._is_fresh(160.0, 0.5, searching=True)  # beyond the drift's reach it still is
+def test_on_the_passs_last_allowed_return_a_sighting_no_longer_resumes_the_tracking() -> None:
+    """bend_70_left at 3 % drift: each return to the last known position met the pipe's end
+    "further on" in the drifted frame, tracking resumed, lost it, returned again, for 8 h. From the
+    pass's MAX_RETURNS-th return on, the return is flown to its end; the next pass starts afresh."""
+    tr = PipeTracker(Mission())
+    for k in range(30):  # tracked north along east = 0, to its end at north 116
+        tr.add(Det(float(k), 4.0 * k, 0.0, 0.0), float(k))
+        if tr.frontier is not None and tr.side == 0.0:
+            tr.start_tracking(0.0, 20.0, 0.0)
+    tr.surveying = False
+    beyond = (140.0, 0.5)  # the end seen again 24 m on: new pipe, as far as positions tell
+    for _ in range(MAX_RETURNS - 1):
+        tr.returns += 1
+        assert tr._is_fresh(*beyond, searching=True)
+    tr.returns += 1
+    assert not tr._is_fresh(*beyond, searching=True)
+    assert tr._is_fresh(*beyond, searching=False)  # (while tracking, progress is progress)
+    tr.reverse(500.0)
+    assert tr.returns == 0

@@ -443,7 +443,8 @@ def follow_path(ctx: MissionContext, pts: Sequence[tuple[float, float]], z: floa
 
 class ReturnToLastKnown(ManeuverLeaf):
     """First end reached: [a GPS pop-up, see :class:`NavigationFix`], then Goto beside the last
-    known pipe position, then reverse the tracking.
+    known pipe position, then reverse the tracking. A sighting on the way resumes the tracking,
+    except on the pass's MAX_RETURNS-th return (``tracker.returns``): that one is flown to its end.
 
     RUNNING (``status`` = m_steering) until the Goto is done, then SUCCESS with ``reversed``.
     Reads ``tracker``, ``maneuverDone``.
@@ -483,6 +484,8 @@ class ReturnToLastKnown(ManeuverLeaf):
             return self.running()
         target = tracker.standoff_point() if tracker is not None else None
         if target is not None and (self._commanded_at is None or self.failed()):
+            if self._commanded_at is None and tracker is not None:
+                tracker.returns += 1
             lat, lon = self.ctx.latlon_rad(*target)
             z, units = _survey_z(self.ctx.params.survey_depth, self.ctx.params.tracking_altitude)
             self.command(Goto(lat, lon, z, units, self.ctx.scenario.vehicle.cruise_speed))
