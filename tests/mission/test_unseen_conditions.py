@@ -187,9 +187,10 @@ def test_at_three_percent_drift_the_tracking_ends_and_the_vehicle_surfaces(tmp_p
     end seen again counted as new pipe: tracking went on past the same end for 8 h, never
     surfacing, and the navigation error reached 1.2 km.
 
-    Before: ``time limit`` at 28,800 s in the tracking phase, not surfaced (seed 1). Now the
-    tracking ends, the pipe is inspected (imaged 0.42: at 3 % the pass itself drifts off it) and
-    the vehicle ends surfaced in station keeping."""
+    Before: ``time limit`` at 28,800 s in the tracking phase, not surfaced (seed 1). Now the third
+    return in the pass is flown to its end (``tracker.MAX_RETURNS``), the tracking reverses and
+    ends, the pipe is inspected (imaged 0.98, mission 11,196 s) and the vehicle ends surfaced in
+    station keeping."""
     sc = scenario(
         origin={"lat": 29.15, "lon": -89.9},
         seabed={"kind": "constant", "depth": 20.0, "sand_ripple_height": 0.05},
@@ -204,7 +205,7 @@ def test_at_three_percent_drift_the_tracking_ends_and_the_vehicle_surfaces(tmp_p
     assert m["outcome"] != "time limit", m["outcome_reason"]
     assert m["ended_surfaced_station_keeping"]
     assert m["mission_time_s"] is not None and m["mission_time_s"] < 15000.0, m["mission_time_s"]
-    assert m["imaged_fraction"] > 0.3, m["imaged_fraction"]
+    assert m["imaged_fraction"] > 0.9, m["imaged_fraction"]
 
 
 def test_a_cross_current_leaves_no_steady_offset_on_the_inspection(tmp_path: Path) -> None:
