@@ -87,11 +87,13 @@ def bench_camera() -> None:
     cam = DownwardCamera(world, sc.sensors.camera, tex, rng=np.random.default_rng(0))
     poses = [VehicleState(t=i * 0.5, north=20.0 + 0.5 * i, east=1.4, depth=27.0, altitude=3.0, psi=0.07)
              for i in range(20)]
-    cam.render(poses[0])
-    frame = best_of(lambda: [cam.render(p) for p in poses], 3)
+    cam.render(poses[0]).rgb
+    frame = best_of(lambda: [cam.render(p).rgb for p in poses], 3)  # the colour is shaded when read
+    unread = best_of(lambda: [cam.render(p) for p in poses], 3)
     vis = best_of(lambda: [cam.visible_pipe(p) for p in poses], 3)
     w, h = sc.sensors.camera.width, sc.sensors.camera.height
     print(f"camera {w}x{h} rgb+segmentation+depth: {fmt(frame, len(poses), 'frame')}")
+    print(f"camera, rgb never read (the mission's own use): {fmt(unread, len(poses), 'frame')}")
     print(f"camera visible_pipe (no images):      {fmt(vis, len(poses), 'call')}")
 
 
