@@ -952,23 +952,24 @@ class InspectSegments(ManeuverLeaf):
             # its first metres blind (a restart on the side-scan's correction, under 1 % drift, can
             # lie 8-10 m off: agreeing within SONAR_AGREE, neither the side-scan nor a sweep found it).
             unseen = self._camera_progress < self._lead_in and cam is None
-            agree = self.SONAR_GATE if unseen and (self._leg_behind or self._blind() > 0.0) else self.SONAR_AGREE
+            gate = self._sonar_gate()
+            agree = gate if unseen and (self._leg_behind or self._blind() > 0.0) else self.SONAR_AGREE
             for d in self.get(keys.DETECTIONS) or []:
                 if d.ground_range < self.NADIR_GROUND:
                     continue  # slant ≈ altitude: a small range error moves the position metres, to the track itself
                 _, cross, dist = _project(route, (d.north, d.east), *window)
                 if self._leg_behind and _project(self._leg_behind, (d.north, d.east))[2] < dist:
                     continue  # the leg before the bend, seen from this one's start
-                if (dist <= self.SONAR_GATE and abs(cross - expected) <= agree
+                if (dist <= gate and abs(cross - expected) <= agree
                         and (confirmed is None or _project(confirmed, (d.north, d.east))[2] <= leash)):
                     seen.append((d.north, d.east, d.score))
-                elif dist <= self.SONAR_GATE:
+                elif dist <= gate:
                     self._beyond.append((self._progress, cross))
                     if len(self._beyond) > 256:  # (older than LOST_WINDOW, they count no more: the progress only grows)
                         self._beyond = [b for b in self._beyond if b[0] >= self._progress - self.LOST_WINDOW]
         for n, e, score in seen:
             _, cross, dist = _project(route, (n, e), *window)
-            if dist > self.SONAR_GATE:
+            if dist > self._sonar_gate():
                 continue
             self._offset = cross if self._offset is None else (1 - self.GAIN) * self._offset + self.GAIN * cross
             self._seen += 1
@@ -987,6 +988,16 @@ class InspectSegments(ManeuverLeaf):
         if any(self._camera_progress - self.BEND_CONFIRM <= b <= self._progress for b in bends):
             return None
         return self._camera_shift
+
+    def _sonar_gate(self) -> float:
+        """How far from the route a side-scan return may still be this pipe: SONAR_GATE, and the
+        drift the navigation may have gathered since the last GPS fix (at 2 % a leg come back to
+        after a turnabout, 900 m after the fix, lay 18 m off the route: every return of its pipe fell
+        outside SONAR_GATE, and the leg was flown blind)."""
+        tracker: PipeTracker | None = self.get(keys.TRACKER)
+        if tracker is None:
+            return self.SONAR_GATE
+        return self.SONAR_GATE + tracker.drift_rate * tracker.distance_since_fix()
 
     def _leash_m(self) -> float:
         """How far the side-scan may move the route from the camera's last line: SONAR_LEASH, and the
