@@ -208,6 +208,27 @@ def test_at_three_percent_drift_the_tracking_ends_and_the_vehicle_surfaces(tmp_p
     assert m["imaged_fraction"] > 0.9, m["imaged_fraction"]
 
 
+def test_at_two_percent_drift_the_side_scan_finds_the_leg_past_a_turnabout(tmp_path: Path) -> None:
+    """The suite's m_bend80r (an 80° bend) with a 2 % INS. The pass turns about at the bend and
+    comes back for the first leg 900 m after the GPS fix: the navigation had drifted 18 m across it,
+    so every side-scan return of its pipe lay outside the 15 m gate and the leg was flown blind.
+    The gate now widens by the drift possible since the last fix.
+
+    Before: imaged 0.484, ``partial``, the first leg never seen (seed 1). Now 0.876."""
+    sc = scenario(
+        pipelines=[{"name": "bend", "points": [[150.0, 0.0], [400.0, 0.0], [443.4, 246.2]], "diameter": 0.5,
+                    "buried": [{"start": 260.0, "end": 280.0, "burial": 1.0}]}],
+        survey_area={"north": 0.0, "east": -300.0, "bearing": 45.0, "length": 500.0, "width": 450.0},
+        current={"north": 0.05, "east": 0.05},
+        vehicle={"start": [0.0, -300.0], "start_heading": 45.0,
+                 "navigation": {"drift_fraction": 0.02, "random_walk": 0.01, "gps_sigma": 1.0}},
+        mission={"survey_hstep": 80.0, "max_mission_time": 9000.0, "pipelines": "first"},
+    )
+    m = run(sc, tmp_path, seed=1)
+    assert m["imaged_fraction"] >= 0.8, m["imaged_fraction"]
+    assert m["ended_surfaced_station_keeping"]
+
+
 def test_a_cross_current_leaves_no_steady_offset_on_the_inspection(tmp_path: Path) -> None:
     """0.6 m/s straight across the pipe: the inspection flies over it.
 
