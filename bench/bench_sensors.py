@@ -87,7 +87,7 @@ def bench_camera() -> None:
     cam = DownwardCamera(world, sc.sensors.camera, tex, rng=np.random.default_rng(0))
     poses = [VehicleState(t=i * 0.5, north=20.0 + 0.5 * i, east=1.4, depth=27.0, altitude=3.0, psi=0.07)
              for i in range(20)]
-    cam.render(poses[0]).rgb
+    _ = cam.render(poses[0]).rgb  # warm-up (the colour is shaded when read)
     frame = best_of(lambda: [cam.render(p).rgb for p in poses], 3)  # the colour is shaded when read
     unread = best_of(lambda: [cam.render(p) for p in poses], 3)
     vis = best_of(lambda: [cam.visible_pipe(p) for p in poses], 3)
