@@ -5,7 +5,7 @@ optional fully buried stretch, the survey rows at any angle to the pipe, the wat
 current, the navigation drift and the place on Earth. ``--profile hard`` has sharper bends
 (30-120 degrees instead of 10-95), shorter legs, more drift and current, and more burial.
 
-    .venv/bin/python scripts/random_sites.py OUT_DIR [--count 28] [--first 0] [--profile normal|hard]
+    .venv/bin/python scripts/random_sites.py OUT_DIR [--count 28] [--first 0] [--profile normal|hard] [--drift 0.03]
     .venv/bin/pipeinspect evaluate OUT_DIR --seeds 1 --no-baseline --out RUN_DIR
 """
 
@@ -89,13 +89,20 @@ def main() -> None:
     ap.add_argument("--profile", choices=sorted(PROFILES), default="normal")
     ap.add_argument("--pipelines", choices=["first", "all"], default=None,
                     help="write mission.pipelines (default: left out, so the mission's default, all)")
+    ap.add_argument("--drift", type=float, default=None,
+                    help="every site's navigation drift fraction instead of the profile's draw (an INS without "
+                         "DVL: 0.02-0.05); the rest of each site is the same as without it")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for k in range(args.first, args.first + args.count):
         sc = site(k, PROFILES[args.profile])
         if args.pipelines is not None:
             sc["mission"]["pipelines"] = args.pipelines
-        (args.out / f"{args.profile}_{k:02d}.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
+        tag = ""
+        if args.drift is not None:
+            sc["vehicle"]["navigation"]["drift_fraction"] = args.drift
+            tag = f"_drift{args.drift:g}"
+        (args.out / f"{args.profile}_{k:02d}{tag}.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
     print(f"{args.count} {args.profile} sites in {args.out}")
 
 
