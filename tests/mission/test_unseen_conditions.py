@@ -15,10 +15,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
 from pipeinspect.config import scenario_from_dict
 from pipeinspect.mission.run import MissionRun, RunOptions
 from pipeinspect.world.world import World
+
+SUITE = Path(__file__).resolve().parents[2] / "scenarios" / "suite"
 
 
 def scenario(**fields: Any) -> Any:
@@ -29,6 +32,13 @@ def scenario(**fields: Any) -> Any:
         "vehicle": {"navigation": {"drift_fraction": 0.001, "random_walk": 0.01, "gps_sigma": 1.0}},
     }
     data.update(fields)
+    return scenario_from_dict(data)
+
+
+def suite_site(name: str, drift: float) -> Any:
+    """A suite scenario as shipped, with its INS drifting ``drift`` of the distance travelled."""
+    data = yaml.safe_load((SUITE / f"{name}.yaml").read_text())
+    data["vehicle"]["navigation"]["drift_fraction"] = drift
     return scenario_from_dict(data)
 
 
@@ -191,16 +201,7 @@ def test_at_three_percent_drift_the_tracking_ends_and_the_vehicle_surfaces(tmp_p
     return in the pass is flown to its end (``tracker.MAX_RETURNS``), the tracking reverses and
     ends, the pipe is inspected (imaged 0.98, mission 11,196 s) and the vehicle ends surfaced in
     station keeping."""
-    sc = scenario(
-        origin={"lat": 29.15, "lon": -89.9},
-        seabed={"kind": "constant", "depth": 20.0, "sand_ripple_height": 0.05},
-        pipelines=[{"name": "flowline", "points": [[200.0, 100.0], [600.0, 245.6], [792.8, 15.8]], "diameter": 0.35}],
-        survey_area={"north": 0.0, "east": -300.0, "bearing": 0.0, "length": 1100.0, "width": 900.0},
-        current={"north": 0.10, "east": 0.05},
-        vehicle={"start": [0.0, -280.0], "start_heading": 0.0,
-                 "navigation": {"drift_fraction": 0.03, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 28800.0, "pipelines": "first"},
-    )
+    sc = suite_site("bend_70_left", drift=0.03)
     m = run(sc, tmp_path, seed=1)
     assert m["outcome"] != "time limit", m["outcome_reason"]
     assert m["ended_surfaced_station_keeping"]
@@ -215,15 +216,7 @@ def test_at_two_percent_drift_the_side_scan_finds_the_leg_past_a_turnabout(tmp_p
     The gate now widens by the drift possible since the last fix.
 
     Before: imaged 0.484, ``partial``, the first leg never seen (seed 1). Now 0.876."""
-    sc = scenario(
-        pipelines=[{"name": "bend", "points": [[150.0, 0.0], [400.0, 0.0], [443.4, 246.2]], "diameter": 0.5,
-                    "buried": [{"start": 260.0, "end": 280.0, "burial": 1.0}]}],
-        survey_area={"north": 0.0, "east": -300.0, "bearing": 45.0, "length": 500.0, "width": 450.0},
-        current={"north": 0.05, "east": 0.05},
-        vehicle={"start": [0.0, -300.0], "start_heading": 45.0,
-                 "navigation": {"drift_fraction": 0.02, "random_walk": 0.01, "gps_sigma": 1.0}},
-        mission={"survey_hstep": 80.0, "max_mission_time": 9000.0, "pipelines": "first"},
-    )
+    sc = suite_site("m_bend80r", drift=0.02)
     m = run(sc, tmp_path, seed=1)
     assert m["imaged_fraction"] >= 0.8, m["imaged_fraction"]
     assert m["ended_surfaced_station_keeping"]

@@ -939,6 +939,7 @@ class InspectSegments(ManeuverLeaf):
         # where the pipe is expected count, and none farther than SONAR_LEASH from the route the
         # camera last confirmed — a run of clutter each agreeing with the last (a canyon wall)
         # walked the route 30 m off the pipe, shift by shift.
+        gate = self._sonar_gate()
         if self.now() - self._camera_at > self.CAMERA_FRESH:
             expected = self._offset or 0.0
             # (Before the camera has seen the pipe at all, the route may lie metres off it — the
@@ -952,7 +953,6 @@ class InspectSegments(ManeuverLeaf):
             # its first metres blind (a restart on the side-scan's correction, under 1 % drift, can
             # lie 8-10 m off: agreeing within SONAR_AGREE, neither the side-scan nor a sweep found it).
             unseen = self._camera_progress < self._lead_in and cam is None
-            gate = self._sonar_gate()
             agree = gate if unseen and (self._leg_behind or self._blind() > 0.0) else self.SONAR_AGREE
             for d in self.get(keys.DETECTIONS) or []:
                 if d.ground_range < self.NADIR_GROUND:
@@ -969,7 +969,7 @@ class InspectSegments(ManeuverLeaf):
                         self._beyond = [b for b in self._beyond if b[0] >= self._progress - self.LOST_WINDOW]
         for n, e, score in seen:
             _, cross, dist = _project(route, (n, e), *window)
-            if dist > self._sonar_gate():
+            if dist > gate:
                 continue
             self._offset = cross if self._offset is None else (1 - self.GAIN) * self._offset + self.GAIN * cross
             self._seen += 1
