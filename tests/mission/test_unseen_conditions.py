@@ -304,6 +304,60 @@ def test_a_sharp_bend_is_flown_past_and_come_back_to() -> None:
     assert _until_turnabout(gentle, 0.0, math.radians(45.0), 12.0) == (gentle, [])
 
 
+def test_where_the_camera_lost_the_pipe_in_a_sharp_bend_places_the_bend_along_the_leg() -> None:
+    """Past a 100-degree bend the camera sees the pipe about CORNER_LAG on; past a 45-degree one,
+    CORNER_LAG_ACROSS × cot(45°) longer. What the camera saw beyond that is the bend's slip along
+    the leg into it (the frame's error along that leg, which the camera never measures there)."""
+    from pipeinspect.mission.behaviours.actions import InspectSegments, _slip_past_bend, _until_turnabout
+
+    lag, across = InspectSegments.CORNER_LAG, InspectSegments.CORNER_LAG_ACROSS
+    leg1 = [(0.0, 10.0 * i) for i in range(31)]  # 300 m east
+    back = [(10.0 * i * math.cos(math.radians(10.0)), 300.0 - 10.0 * i * math.sin(math.radians(10.0)))
+            for i in range(1, 21)]  # then north and a little back west: a 100-degree turn
+    head, rest = _until_turnabout(leg1 + back, 0.0, InspectSegments.TURNABOUT_TURN, InspectSegments.OVERSHOOT)
+    slip, direction = _slip_past_bend(head[:-1], rest, 5.0 + lag, lag, across) or (math.nan, (0.0, 0.0))
+    assert slip == pytest.approx(5.0) and direction == pytest.approx((0.0, 1.0))
+    slip, _ = _slip_past_bend(head[:-1], rest, lag - 4.0, lag, across) or (math.nan, (0.0, 0.0))
+    assert slip == pytest.approx(-4.0)  # lost short of the route's bend: the pipe's bend lies before it
+    gentle = leg1 + [(10.0 * i, 300.0 + 10.0 * i) for i in range(1, 21)]  # 45 degrees
+    head, rest = _until_turnabout(gentle, 0.0, math.radians(40.0), InspectSegments.OVERSHOOT)
+    slip, _ = _slip_past_bend(head[:-1], rest, lag + across, lag, across) or (math.nan, (0.0, 0.0))
+    assert slip == pytest.approx(0.0, abs=1e-6)
+    assert _slip_past_bend(head[-2:-1], rest, 3.0, lag, across) is None  # no leg before the bend
+
+
+@pytest.mark.slow  # detector in the loop over a whole mission: about a minute of CPU
+def test_with_the_detector_the_leg_past_a_turnabout_starts_where_the_camera_placed_the_bend(tmp_path: Path) -> None:
+    """Random hard site 1003 (a 100-degree bend in 16 m of water, 0.6 % drift), detector in the loop:
+    the camera followed the pipe 5.5 m past the route's bend (the frame had slipped 4.8 m along the
+    leg, an error the camera cannot see along it). Past the turnabout that slip lay across the next
+    leg: its first 55 m went unimaged (0.904). The next leg now starts from the shift moved along
+    the last leg by that slip."""
+    sc = random_site((57.2231477870648, -139.73891713873266), 15.6,
+                     {"points": [[0.0, 0.0], [-220.3, -139.3], [-346.0, 163.5]], "diameter": 0.71,
+                      "buried": [{"start": 187.8, "end": 203.4, "burial": 1.0}]},
+                     (-282.9, -297.1, 23.4, 497.5, 567.9), (0.03, 0.113), (-338.0, -320.9), 0.006, pipelines="first")
+    m = run(sc, tmp_path, seed=1, perception="detector")
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
+    assert sum(p["turnabouts"] for p in m["inspection_passes"]) == 1
+
+
+@pytest.mark.slow  # a whole mission, 3 h simulated: ~15 s
+def test_where_the_sand_covers_a_sharp_bend_the_camera_losing_the_pipe_moves_nothing(tmp_path: Path) -> None:
+    """Random hard site 518 (a 55-degree bend under 36 m of sand from 5 m before it): the camera lost
+    the pipe where the sand began, not at the bend. Read as the bend's place, it moved the next
+    legs 4 m the wrong way (0.987 → 0.914 imaged). No stored position shows the pipe in the next
+    leg's first metres, so the shift is left as it was."""
+    sc = random_site((-38.509399024425974, 14.149379222877627), 28.9,
+                     {"points": [[0.0, 0.0], [187.1, 11.3], [383.6, -254.2], [366.1, -462.4]], "diameter": 0.53,
+                      "buried": [{"start": 182.3, "end": 218.3, "burial": 1.0}]},
+                     (667.4, -64.0, 156.8, 758.6, 604.9), (0.154, -0.047), (722.5, -87.7), 0.006)
+    m = run(sc, tmp_path, seed=1)
+    assert m["outcome"] == "completed"
+    assert m["imaged_fraction"] >= 0.98, m["imaged_fraction"]
+
+
 def test_a_sharp_bends_corner_is_put_where_the_stored_legs_meet() -> None:
     """Random hard sites 500, 516 and 517 with the detector in the loop: the route rounded each sharp
     bend off (its clusters near the corner held positions of both legs), 4-6 m inside it. The leg
@@ -381,11 +435,13 @@ def test_a_leg_flown_again_on_the_side_scans_correction_is_flown_again_on_the_ca
     the next leg 2 m and it was flown again, but the pipe lay 3 m further; the camera found it 12 m
     into the leg after three small corrections, none large enough alone, and the leg was not flown
     again a second time: 9 m unimaged (0.978; 0.999 since). The turnabout's corner is left where the
-    route rounded it, as when the stored positions cannot place it: placed from them, this leg
-    needs one restart only."""
+    route rounded it, as when the stored positions cannot place it, and the next legs are not moved
+    along the leg to where the camera lost the pipe in the bend: with either, this leg needs one
+    restart only."""
     from pipeinspect.mission.behaviours import actions
 
     monkeypatch.setattr(actions, "CORNER_REACH", 0.0)
+    monkeypatch.setattr(actions.InspectSegments, "CORNER_SLIP_MIN", math.inf)
     sc = random_site((-36.48701907353636, 153.75715996867632), 59.9,
                      {"points": [[0.0, 0.0], [70.3, -200.4], [191.3, -149.3]], "diameter": 0.46},
                      (175.5, -405.3, 58.6, 374.3, 481.1), (-0.096, 0.059), (144.3, -456.5), 0.006)

@@ -676,6 +676,17 @@ class InspectSegments(ManeuverLeaf):
     SAME_LEG = 5.0  # m: a restart starting this close to an earlier one's start flies the same leg again
     TURNABOUT_TURN = math.radians(45.0)  # a bend sharper than this is not turned on the route: …
     OVERSHOOT = 20.0  # m … the leg is flown this far past it, then the next leg from its start, after a lead-in
+    # Where the camera, following the pipe into a sharp bend, loses it says where the bend lies
+    # along the leg: the one error of the frame the camera cannot see along a straight leg.
+    CORNER_FOLLOWED = 15.0  # m of unbroken camera sightings (no gap over CORNER_GAP) up to where it lost the pipe
+    CORNER_GAP = 3.0  # m
+    CORNER_LAG = 1.0  # m the camera still sees the pipe past a bend of 90 degrees or more (its footprint's forward reach)
+    CORNER_LAG_ACROSS = 2.0  # m: past a gentler bend the leaving pipe stays in the footprint LAG_ACROSS × cot(turn) longer
+    CORNER_SLIP_MIN = 1.5  # m: a smaller slip is left alone
+    CORNER_SHORT_MAX = 15.0  # m: the camera lost the pipe farther short of the bend than this: for another reason
+    # END_EXTENDs more past the bend while the camera still sees the pipe near the overshoot's end (a farther
+    # overshoot, the camera still on the pipe 42 m past a "bend" of a 3 %-drift route that was none, moved the next legs 40 m)
+    CORNER_EXTENDS = 1
     ABOUT_ROOM = 25.0  # m more TURN_ROOM for a leg flown again or past a turnabout: the vehicle comes about ~180 degrees
     WEAVE_AFTER = 20.0  # m flown without a camera sighting (and no side-scan line) before the camera sweeps across
     WEAVE_AMPLITUDE = 4.0  # m each side of the route: with the ±2.4 m footprint, a pipe up to ~6 m off is seen
@@ -699,6 +710,7 @@ class InspectSegments(ManeuverLeaf):
         self._shift = (0.0, 0.0)
         self._camera_shift: tuple[float, float] | None = None  # the shift of the route on which the camera last saw the pipe
         self._camera_progress = 0.0  # … and how far along the route it was then
+        self._followed_from = 0.0  # arc where the camera's current unbroken run of sightings began
         # (leg's arc, arc where the camera first saw the pipe on it, BEND_CONFIRM or more past its start)
         self._leg_seen: tuple[float, float] | None = None
         self._beyond: list[tuple[float, float]] = []  # (arc, offset): side-scan returns the gates kept out
@@ -722,6 +734,8 @@ class InspectSegments(ManeuverLeaf):
         self._extends = 0  # END_EXTENDs flown past the route's end
         self._planned: list[tuple[float, float]] = []  # the route as planned, past a turnabout too (lead-in first)
         self._after_turnabout: list[tuple[float, float]] = []  # the legs past the sharp bend this leg ends at
+        self._bend_at = 0  # the index of that bend in the route
+        self._overshoots = 0  # END_EXTENDs flown on past it
         self.ctx.camera_sightings.clear()
 
     def update(self) -> Status:
@@ -744,13 +758,15 @@ class InspectSegments(ManeuverLeaf):
             self.command(self.fix.popup(tracker, state, waypoints))
             self._fixing = True
             return self.running()
-        if state is not None and self._commanded_at is not None and self.done() and self._after_turnabout:
+        if (state is not None and self._commanded_at is not None and self.done() and self._after_turnabout
+                and not self._overshoot_on(state)):
             # Past the sharp bend: the next leg from its start. It was stored at another time, off
             # by another navigation error, so the camera's last line does not hold for it.
             next_legs, self._camera_shift = self._after_turnabout, None
             if self._pass is not None:
                 self._pass.turnabouts += 1
-            behind = self._shifted_route()[:-1]  # the leg flown, up to the bend
+            self._shift = self._past_corner_shift()
+            behind = self._shifted_route()[:self._bend_at + 1]  # the leg flown, up to the bend
             self._start(state, next_legs, again=True)
             self._leg_behind = behind  # the leg's start is the bend: a sighting there confirms neither leg
             return self.running()
@@ -770,6 +786,11 @@ class InspectSegments(ManeuverLeaf):
             return self.running()
         seen_before = self._camera_at
         self._measure(state)
+        if self._after_turnabout and self._progress > _length(self._route[:self._bend_at + 1]):
+            # On past a sharp bend the camera may see the next leg's pipe: corrected towards it,
+            # the route chased it sideways (and the next leg started from that shift). The camera
+            # only says how far on it still sees the pipe (:meth:`_past_corner_shift`).
+            return self.running()
         if self._weave_end is not None and self._camera_at > seen_before:
             # The weave found the pipe again: back onto the line it showed (or the route, if on it).
             if self._offset is not None and abs(self._offset) >= self.MIN_SHIFT:
@@ -790,6 +811,19 @@ class InspectSegments(ManeuverLeaf):
         elif self._weave_end is not None and self._progress >= self._weave_end:
             self._weave_end, self._straight_from = None, self._progress  # a stretch straight again, then another weave
         return self.running()
+
+    def _overshoot_on(self, state: VehicleState) -> bool:
+        """The overshoot past a sharp bend ran out while the camera still saw the pipe near its end:
+        the pipe's bend lies farther on (at 2 % drift, 23 m past the route's). Fly on END_EXTEND
+        along it (at most CORNER_EXTENDS times), so that where the camera loses the pipe places
+        the bend (:meth:`_past_corner_shift`). RUNNING (True) while it does."""
+        total = _length(self._route)
+        if self._overshoots >= self.CORNER_EXTENDS or self._camera_progress < total - self.END_SEEN:
+            return False
+        self._overshoots += 1
+        self._route.append(extend_line(self._route[-2], self._route[-1], self.END_EXTEND))
+        self._issue(state, max(self._progress, total - self.END_SEEN))
+        return True
 
     def _extend_past_end(self, state: VehicleState) -> bool:
         """The route ran out while the camera still saw the pipe (the side-scan saw its last metres
@@ -868,6 +902,7 @@ class InspectSegments(ManeuverLeaf):
         positions = tracker.pipe_positions() if tracker is not None else None
         self._route, self._after_turnabout = _until_turnabout(self._planned, lead_in, self.TURNABOUT_TURN,
                                                               self.OVERSHOOT, positions=positions)
+        self._bend_at, self._overshoots = len(self._route) - 2, 0
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._leg_behind = []
@@ -875,7 +910,7 @@ class InspectSegments(ManeuverLeaf):
                                  self.SUPPORT_STEP, self.SUPPORT_RADIUS)
         self._corrected_at = -math.inf
         self._leg_base = None
-        self._camera_progress = self._straight_from = 0.0
+        self._camera_progress = self._straight_from = self._followed_from = 0.0
         self._leg_seen = None
         self._beyond = []
         if self._pass is None:  # a re-issue after a failure, or a restart, is the same pass
@@ -932,6 +967,8 @@ class InspectSegments(ManeuverLeaf):
                 self._leg_seen = (leg, self._progress)  # (in the bend it may be the last leg's pipe)
             self._camera_at = self.now()
             self._camera_shift = self._shift
+            if self._progress - self._camera_progress > self.CORNER_GAP:
+                self._followed_from = self._progress
             self._camera_progress = self._progress
         self.ctx.camera_sightings.clear()
         # The side-scan fills in where the camera does not see the pipe (it left the footprint,
@@ -975,6 +1012,39 @@ class InspectSegments(ManeuverLeaf):
             self._seen += 1
             if tracker is not None:
                 tracker.store_corrected(self.now(), n, e, self.ctx.frame.latlon(n, e), score)
+
+    def _past_corner_shift(self) -> tuple[float, float]:
+        """The shift for the legs past a sharp bend: the last leg's, moved along that leg to where
+        the camera, following the pipe into the bend, lost it (less the metres it sees past a bend).
+
+        The camera measures the frame's error across each leg only. Along the leg before a bend of
+        100 degrees, that error becomes the next leg's error across it: 5-10 m after an hour of
+        tracking, and the next leg's first 50-70 m passed beside the camera. Unchanged when the
+        camera did not follow the pipe into the bend, lost it well short of it, or still saw it
+        near the overshoot's end (the waypoint counts as reached metres before it); or when no
+        stored positions show the pipe from where the camera lost it to the next leg's first
+        metres (a buried bend: the camera lost it where the sand began).
+        """
+        total = _length(self._route)
+        corner, last = _length(self._route[:self._bend_at + 1]), self._camera_progress
+        if (last - self._followed_from < self.CORNER_FOLLOWED or last < corner - self.CORNER_SHORT_MAX
+                or last > total - self.END_SEEN):
+            return self._shift
+        step = self.SUPPORT_STEP
+        if last < corner and self._support is not None and not all(
+                self._support[int(last // step) + 1:int(corner // step) + 1]):
+            return self._shift
+        tracker: PipeTracker | None = self.get(keys.TRACKER)
+        ahead = _support(self._after_turnabout, tracker.pipe_positions() if tracker is not None else None,
+                         step, self.SUPPORT_RADIUS)
+        if ahead is None or not all(ahead[:int(self.CORNER_FOLLOWED // step) + 1]):
+            return self._shift  # the pipe is buried at the bend: where the camera lost it says nothing of the bend
+        along = _slip_past_bend(self._route[:self._bend_at + 1], self._after_turnabout, last - corner,
+                                self.CORNER_LAG, self.CORNER_LAG_ACROSS)
+        if along is None or abs(along[0]) < self.CORNER_SLIP_MIN:
+            return self._shift
+        slip, (un, ue) = along
+        return (self._shift[0] + slip * un, self._shift[1] + slip * ue)
 
     def _leash(self) -> tuple[float, float] | None:
         """The shift the side-scan is leashed to: the camera's last confirmed one, while the route
@@ -1275,6 +1345,32 @@ def _until_turnabout(route: list[tuple[float, float]], after: float, turn: float
         return [*before, (cn, ce), extend_line(before[-1], (cn, ce), overshoot)], [(cn, ce), on_leg, *past]
     approach = _remaining(route, arcs[k] - chord)[0]
     return [*route[:k + 1], extend_line(approach, route[k], overshoot)], route[k:]
+
+
+def _slip_past_bend(route: Sequence[tuple[float, float]], next_legs: Sequence[tuple[float, float]], seen_past: float,
+                    lag: float, lag_across: float) -> tuple[float, tuple[float, float]] | None:
+    """How far along the leg into a bend the pipe's bend lies past the route's (negative: short of
+    it), and that leg's direction; None for a degenerate route.
+
+    ``route`` runs up to the bend and ``next_legs`` on from it; ``seen_past`` is how far past the bend
+    the camera last saw the pipe. Past a bend of 90 degrees or more the camera still sees the
+    pipe ``lag`` metres (its footprint's forward reach); past a gentler one the leaving pipe stays
+    within ``lag_across`` of the track ``lag_across`` × cot(turn) metres longer.
+    """
+    if len(route) < 2 or len(next_legs) < 2:
+        return None
+    (cn, ce) = route[-1]
+    (pn, pe) = _remaining(route, _length(route) - 15.0)[0]
+    (bn, be) = next((p for p in next_legs[1:] if math.dist(p, next_legs[0]) > 5.0), next_legs[-1])
+    un, ue = cn - pn, ce - pe
+    vn, ve = bn - next_legs[0][0], be - next_legs[0][1]
+    lu, lv = math.hypot(un, ue), math.hypot(vn, ve)
+    if lu < 1.0 or lv < 1.0:
+        return None
+    un, ue = un / lu, ue / lu
+    cos_turn = (un * vn + ue * ve) / lv
+    sin_turn = math.sqrt(max(1.0 - cos_turn * cos_turn, 1e-6))
+    return seen_past - lag - lag_across * max(cos_turn, 0.0) / sin_turn, (un, ue)
 
 
 def _corner(route: list[tuple[float, float]], arcs: np.ndarray, k: int, positions: Sequence[tuple[float, float]],
