@@ -542,17 +542,21 @@ FLIGHT_ON_PIPE = 1.0  # m: over the last part of the pass the vehicle flies this
 @dataclass(frozen=True)
 class ScriptedPass:
     """One scripted pass: a stored route of ``legs`` (metres, turns in degrees, right positive), the pipe
-    ``offset`` m to the route's right (negative: left), and whether the side-scan reports it."""
+    ``offset`` m to the route's right (negative: left) and ``along`` m on along its first leg, and whether the
+    side-scan reports it. Over the last leg from ``on_from`` of it on the vehicle must fly on the pipe."""
 
     legs: tuple[tuple[float, float], ...]  # (length, turn before the leg)
     offset: float
     sonar: bool = True
+    along: float = 0.0
+    on_from: float = 0.6
 
     def text(self) -> str:
         shape = " then ".join(f"{length:g} m" + (f" after a {turn:+g} deg bend" if turn else "")
                               for length, turn in self.legs)
+        along = f" and {self.along:g} m on along it" if self.along else ""
         return (f"a stored route of {shape}, the pipe {abs(self.offset):.1f} m to its "
-                f"{'right' if self.offset > 0 else 'left'}{'' if self.sonar else ', the side-scan seeing nothing'}")
+                f"{'right' if self.offset > 0 else 'left'}{along}{'' if self.sonar else ', the side-scan seeing nothing'}")
 
 
 INSPECTION_PASSES = (
@@ -560,6 +564,9 @@ INSPECTION_PASSES = (
     ScriptedPass(((200.0, 0.0),), 2.1),
     ScriptedPass(((100.0, 0.0), (120.0, 35.0)), -1.2),  # a bend the pass turns on its route
     ScriptedPass(((100.0, 0.0), (120.0, -60.0)), 1.4),  # sharper than TURNABOUT_TURN: flown past, then the next leg
+    # The frame slipped 6 m along the leg before a 100-degree bend (an error the camera cannot see along it): the next
+    # leg lies 6 m across its stored line, and from its first 30 m on the leaf must fly it on the pipe.
+    ScriptedPass(((100.0, 0.0), (120.0, 100.0)), 1.0, along=6.0, on_from=0.25),
     ScriptedPass(((200.0, 0.0),), 3.6, sonar=False),  # beyond the camera's view and no side-scan line: it must sweep
 )
 
@@ -792,10 +799,11 @@ def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: Scri
         psi += math.radians(turn)
         n, e = waypoints[-1]
         waypoints += [(n + s * math.cos(psi), e + s * math.sin(psi)) for s in np.arange(10.0, length + 1e-9, 10.0)]
-    right = (-math.sin(heading), math.cos(heading))  # the drift moves the whole route: one shift across its first leg
-    pipe = LineString([(n + spec.offset * right[0], e + spec.offset * right[1]) for n, e in waypoints])
-    last_leg = spec.legs[-1][0]
+    right = (-math.sin(heading), math.cos(heading))  # the drift moves the whole route: one shift
     d = (math.cos(heading), math.sin(heading))
+    shift = (spec.offset * right[0] + spec.along * d[0], spec.offset * right[1] + spec.along * d[1])
+    pipe = LineString([(n + shift[0], e + shift[1]) for n, e in waypoints])
+    last_leg = spec.legs[-1][0]
     state = VehicleState(t=backend.t, north=n0 - 60.0 * d[0], east=e0 - 60.0 * d[1], depth=10.0,
                          altitude=p.inspection_altitude, psi=heading, u=p.inspection_speed)
     backend.state = state
@@ -837,10 +845,11 @@ def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: Scri
     if leaf.status != py_trees.common.Status.SUCCESS:
         return (f"flown over a pipe {where}, it did not end its pass ({leaf.status.name} after {len(flown)} s), but it must "
                 "end it once its route is flown")
-    last = [off for a, off in flown if route_length - 0.4 * last_leg <= a < route_length - 1.0]
+    last = [off for a, off in flown if route_length - (1.0 - spec.on_from) * last_leg <= a < route_length - 1.0]
     if not last or statistics.median(last) > FLIGHT_ON_PIPE:
         off = statistics.median(last) if last else math.inf
-        return (f"flown over a pipe {where}, it flew the last 40 % of the route's last leg {off:.1f} m beside the pipe, "
+        share = f"the last {100.0 * (1.0 - spec.on_from):.0f} %"
+        return (f"flown over a pipe {where}, it flew {share} of the route's last leg {off:.1f} m beside the pipe, "
                 f"but it must correct its route onto the pipe (within {FLIGHT_ON_PIPE:g} m)")
     return None
 

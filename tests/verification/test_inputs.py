@@ -144,7 +144,8 @@ def test_code_ticks_zero_is_model_checking_only_and_a_negative_count_is_refused(
 def test_the_shipped_inspection_flies_onto_the_pipe_in_every_scripted_pass_and_the_check_puts_things_back(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The scripted passes of the inspection (straight, bent, sharply bent, the pipe beyond the camera with no side-scan
-    line): the shipped leaf ends every pass and flies the last 40 % of its last leg on the pipe (well inside the 1 m the
+    line; the frame slipped along the leg before a sharp bend): the shipped leaf ends every pass and flies its last leg
+    (its last 40 %, or all of it past the slip) on the pipe (well inside the 1 m the
     check allows); the blackboard, the vehicle and the camera are as they were after."""
     import statistics
 

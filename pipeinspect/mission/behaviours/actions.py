@@ -1037,7 +1037,7 @@ class InspectSegments(ManeuverLeaf):
         tracker: PipeTracker | None = self.get(keys.TRACKER)
         ahead = _support(self._after_turnabout, tracker.pipe_positions() if tracker is not None else None,
                          step, self.SUPPORT_RADIUS)
-        if ahead is None or not all(ahead[:int(self.CORNER_FOLLOWED // step) + 1]):
+        if ahead is not None and not all(ahead[:int(self.CORNER_FOLLOWED // step) + 1]):
             return self._shift  # the pipe is buried at the bend: where the camera lost it says nothing of the bend
         along = _slip_past_bend(self._route[:self._bend_at + 1], self._after_turnabout, last - corner,
                                 self.CORNER_LAG, self.CORNER_LAG_ACROSS)
