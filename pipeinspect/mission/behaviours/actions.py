@@ -684,6 +684,7 @@ class InspectSegments(ManeuverLeaf):
     CORNER_LAG_ACROSS = 2.0  # m: past a gentler bend the leaving pipe stays in the footprint LAG_ACROSS × cot(turn) longer
     CORNER_SLIP_MIN = 1.5  # m: a smaller slip is left alone
     CORNER_SHORT_MAX = 15.0  # m: the camera lost the pipe farther short of the bend than this: for another reason
+    CORNER_NEXT_MIN = 40.0  # m of route past the bend, or it is a hook at the route's end (the camera lost the pipe's end)
     # END_EXTENDs more past the bend while the camera still sees the pipe near the overshoot's end (a farther
     # overshoot, the camera still on the pipe 42 m past a "bend" of a 3 %-drift route that was none, moved the next legs 40 m)
     CORNER_EXTENDS = 1
@@ -1021,14 +1022,16 @@ class InspectSegments(ManeuverLeaf):
         100 degrees, that error becomes the next leg's error across it: 5-10 m after an hour of
         tracking, and the next leg's first 50-70 m passed beside the camera. Unchanged when the
         camera did not follow the pipe into the bend, lost it well short of it, or still saw it
-        near the overshoot's end (the waypoint counts as reached metres before it); or when no
+        near the overshoot's end (the waypoint counts as reached metres before it); when the route
+        ends within CORNER_NEXT_MIN past the bend (a hook of stray positions at the pipe's end,
+        which the camera lost at that end); or when no
         stored positions show the pipe from where the camera lost it to the next leg's first
         metres (a buried bend: the camera lost it where the sand began).
         """
         total = _length(self._route)
         corner, last = _length(self._route[:self._bend_at + 1]), self._camera_progress
         if (last - self._followed_from < self.CORNER_FOLLOWED or last < corner - self.CORNER_SHORT_MAX
-                or last > total - self.END_SEEN):
+                or last > total - self.END_SEEN or _length(self._after_turnabout) < self.CORNER_NEXT_MIN):
             return self._shift
         step = self.SUPPORT_STEP
         if last < corner and self._support is not None and not all(
