@@ -44,6 +44,10 @@ def main() -> None:
     i = iter(range(10**9))
     ms = timed(lambda: det.detect(tiles[next(i) % len(tiles)]), args.repeats)
     print(f"detect 256x256 tile, 1 thread: p50 {np.median(ms):.2f} ms  p90 {np.percentile(ms, 90):.2f} ms")
+    both = OnnxDetector(args.model, threads=1, flip_average=True)
+    ms_f = timed(lambda: both.detect(tiles[next(i) % len(tiles)]), args.repeats)
+    print(f"detect with the flip average (`detector eval` / `detector run`): p50 {np.median(ms_f):.2f} ms  "
+          f"p90 {np.percentile(ms_f, 90):.2f} ms ({np.median(ms_f) / np.median(ms):.2f}x the single pass)")
     ms2 = timed(lambda: det.detect_batch(tiles[:2]), args.repeats)
     print(f"detect_batch 2 tiles (one window, both sides): p50 {np.median(ms2):.2f} ms")
     ms_n = timed(lambda: normalise_tile(tiles[next(i) % len(tiles)]), args.repeats)

@@ -11,7 +11,11 @@ float32 in [0, 1] and returns, on a grid of stride ``s``:
 
 v2 models take the robust-normalised tile (:func:`normalise_tile`, metadata ``input_norm``)
 instead of grey / 255, so the absolute brightness of foreign imagery matters less.
-Decoding here is numpy only: peaks above the score threshold → boxes → NMS.
+Decoding here is numpy only: peaks above the score threshold → boxes → NMS. With
+``flip_average`` each tile is also run with its ping order reversed (flying the other way, a
+view the model was trained on) and the two sets of maps are averaged, cell for cell, before
+decoding: on held-out tiles and on two foreign renderers' imagery AP50 rose by 0.01–0.05 at
+twice the inference cost (docs/perception.md).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from typing import Protocol
 import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
+from scipy.ndimage import maximum_filter
 
 from pipeinspect import resources
 from pipeinspect.perception.boxes import Box, nms, to_boxes
@@ -197,9 +202,10 @@ class OnnxDetector:
 
     def __init__(
         self, path: str | Path | None = None, threads: int = 1, score_threshold: float | None = None,
-        nms_threshold: float = 0.3, max_detections: int = 20,
+        nms_threshold: float = 0.3, max_detections: int = 20, flip_average: bool = False,
     ) -> None:
-        """``score_threshold`` None: the model's operating point from its metadata, else 0.3."""
+        """``score_threshold`` None: the model's operating point from its metadata, else 0.3.
+        ``flip_average``: average the maps of each tile and of its ping order reversed."""
         self.path = Path(path) if path is not None else default_model_path()
         self.session = make_session(self.path, threads)
         info = read_info(self.session, self.path)
@@ -212,6 +218,8 @@ class OnnxDetector:
         self.score_threshold = score_threshold
         self.nms_threshold = nms_threshold
         self.max_detections = max_detections
+        # (a row flip maps each grid cell onto another only when the rows fill whole cells)
+        self.flip_average = flip_average and self.input_size[0] % self.stride == 0
 
     def preprocess(self, tile: NDArray[np.uint8]) -> NDArray[np.float32]:
         a = check_tile(tile)
@@ -233,9 +241,12 @@ class OnnxDetector:
         if not tiles:
             return []
         x = np.stack([self.preprocess(t) for t in tiles])
-        res = self.session.run(self.outputs, {"tile": x})
-        heat, peak, reg = res[:3]
-        orient = res[3] if len(res) > 3 else None
+        if self.flip_average:
+            heat, peak, reg, orient = self._flip_averaged(x)
+        else:
+            res = self.session.run(self.outputs, {"tile": x})
+            heat, peak, reg = res[:3]
+            orient = res[3] if len(res) > 3 else None
         out = []
         for i, t in enumerate(tiles):
             sy = t.shape[0] / self.input_size[0]
@@ -243,6 +254,25 @@ class OnnxDetector:
             boxes = self.decode(heat[i, 0], peak[i, 0], reg[i], None if orient is None else orient[i])
             out.append([b.scaled(sx, sy) for b in boxes])
         return out
+
+    def _flip_averaged(self, x: NDArray[np.float32]) -> tuple[NDArray[np.float32], NDArray[np.float32],
+                                                              NDArray[np.float32], NDArray[np.float32] | None]:
+        """The maps of tiles ``x`` [B, 1, H, W] averaged with those of the tiles with their ping order
+        reversed, mapped back (the cell rows reversed, the offset in the cell mirrored, the streak
+        angle negated); the peaks found again on the averaged heat."""
+        b = x.shape[0]
+        res = self.session.run(self.outputs, {"tile": np.concatenate([x, x[:, :, ::-1, :]])})
+        heat = 0.5 * (res[0][:b] + res[0][b:, :, ::-1, :])
+        flipped = res[2][b:, :, ::-1, :].copy()
+        flipped[:, 1] = 1.0 - flipped[:, 1]
+        reg = 0.5 * (res[2][:b] + flipped)
+        orient = None
+        if len(res) > 3:
+            o = res[3][b:, :, ::-1, :].copy()
+            o[:, 1] = -o[:, 1]
+            orient = 0.5 * (res[3][:b] + o)
+        peak = maximum_filter(heat, size=(1, 1, 3, 3), mode="constant", cval=-1.0)
+        return heat, peak, reg, orient
 
     def decode(
         self, heat: NDArray[np.float32], peak: NDArray[np.float32], reg: NDArray[np.float32],

@@ -44,6 +44,8 @@ def add_parser(subparsers: Any) -> None:
                     help="generated tiles under the older, narrow conditions only: the renderer's own display, "
                          "one-sided tiles, crossings within 45 degrees")
     ev.add_argument("--model", default=None, help="ONNX model (default: the shipped one)")
+    ev.add_argument("--single-pass", action="store_true",
+                    help="run each tile once (default: also with its ping order reversed, the two maps averaged)")
     ev.add_argument("--yolox", action="store_true", help="the model is a standard YOLOX export")
     ev.add_argument("--input-size", type=flags.integer(16, 8192), nargs=2, default=None, metavar=("H", "W"),
                     help="YOLOX input size")
@@ -66,6 +68,8 @@ def add_parser(subparsers: Any) -> None:
     rn.add_argument("--score-threshold", type=float, default=None,
                     help="detections scoring below are dropped (default: the model's operating point, else 0.3)")
     rn.add_argument("--pipe-diameter", type=float, default=0.0, help="m; places the detection on the pipe axis")
+    rn.add_argument("--single-pass", action="store_true",
+                    help="run each window once (default: also with its ping order reversed, the two maps averaged)")
     p.set_defaults(func=run)
 
 
@@ -104,7 +108,7 @@ def _run_file(args: argparse.Namespace) -> int:
         print("error: --window-pings must be >= 8, --stride-pings >= 1, --pipe-diameter >= 0", file=sys.stderr)
         return 2
     settings = OfflineSettings(args.model, args.window_pings, args.stride_pings, args.score_threshold,
-                               args.pipe_diameter)
+                               args.pipe_diameter, flip_average=not args.single_pass)
     try:
         summary = run_file(args.file, args.out, settings)
     except (XtfError, FileNotFoundError) as err:
@@ -152,7 +156,7 @@ def _eval(args: argparse.Namespace) -> int:
             print(f"error: --model {args.model} (YOLOX): {err}", file=sys.stderr)
             return 2
     else:
-        det = OnnxDetector(args.model, threads=1, score_threshold=0.05)
+        det = OnnxDetector(args.model, threads=1, score_threshold=0.05, flip_average=not args.single_pass)
     out_dir = Path(args.out) if args.out else None
     if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
         print(f"error: --out {out_dir}: exists and is not a folder", file=sys.stderr)

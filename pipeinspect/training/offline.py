@@ -46,6 +46,7 @@ class OfflineSettings:
     score_threshold: float | None = None  # None: the model's operating point (its metadata), else 0.3
     pipe_diameter: float = 0.0
     merge_overlap: float = 0.5
+    flip_average: bool = True  # each window also with its ping order reversed, the maps averaged
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,8 @@ def detect_file(xtf: XtfFile, settings: OfflineSettings, detector: Detector | No
     first = xtf.segments[0]
     frame = LocalFrame(float(first.lat[0]), float(first.lon[0]))
     det = detector if detector is not None else OnnxDetector(settings.model, threads=1,
-                                                             score_threshold=settings.score_threshold)
+                                                             score_threshold=settings.score_threshold,
+                                                             flip_average=settings.flip_average)
     found: list[FileDetection] = []
     for seg in xtf.segments:
         found.extend(detect_segment(seg, det, frame, settings))

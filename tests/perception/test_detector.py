@@ -11,7 +11,7 @@ import pytest
 
 from pipeinspect.cli import main
 from pipeinspect.config.scenario import Scenario
-from pipeinspect.perception.boxes import Box
+from pipeinspect.perception.boxes import Box, iou_matrix
 from pipeinspect.perception.detector import OnnxDetector, default_model_path, randomised_model_path
 from pipeinspect.perception.history import StateHistory
 from pipeinspect.perception.online import OnlineDetector
@@ -116,6 +116,30 @@ def test_a_single_perpendicular_crossing_gives_position_and_direction(randomised
     for d in dets:
         assert abs(d.north - 30.0) < 1.5
         assert d.pipe_bearing is not None and _axis_error_deg(d.pipe_bearing, math.pi / 2) < 15.0
+
+
+def test_the_flip_average_sees_a_tile_and_its_ping_order_reversed_alike() -> None:
+    """Averaged with its ping order reversed, a tile gives the boxes its reversed copy gives, mirrored
+    (the average is the same one, cell for cell); and the averaged boxes still lie on the pipe."""
+    single = OnnxDetector(randomised_model_path(), score_threshold=0.3)
+    both = OnnxDetector(randomised_model_path(), score_threshold=0.3, flip_average=True)
+    assert both.flip_average and not single.flip_average
+    tiles = generate(DatasetConfig(tiles=12, seed=11, split="test", track_pings=256))
+    found = 0
+    for t in tiles:
+        h = t.image.shape[0]
+        here, mirrored = both.detect(t.image), both.detect(np.ascontiguousarray(t.image[::-1]))
+        assert len(here) == len(mirrored)
+        for a, b in zip(sorted(here, key=lambda b: b.x0), sorted(mirrored, key=lambda b: b.x0), strict=True):
+            assert (a.x0, a.x1, a.y0, a.y1) == pytest.approx((b.x0, b.x1, h - b.y1, h - b.y0), abs=1e-3)
+            assert a.score == pytest.approx(b.score, abs=1e-5)
+            assert a.angle is not None and b.angle is not None
+            assert _axis_error_deg(a.angle, -b.angle) < 1e-2
+        if len(t.boxes) and here:
+            found += int((iou_matrix(t.boxes, np.array([[b.x0, b.y0, b.x1, b.y1] for b in here])).max(axis=1) >= 0.5).sum())
+    truths = sum(len(t.boxes) for t in tiles)
+    assert truths >= 8 and found >= 0.7 * truths, (found, truths)
+    assert single.detect(tiles[0].image) != both.detect(tiles[0].image)  # the second view changes the numbers
 
 
 def test_cli_eval_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
