@@ -55,6 +55,8 @@ def main() -> None:
     ap.add_argument("--own-seed", type=int, default=424242, help="seed of the project's own held-out tiles")
     ap.add_argument("--model", type=Path, nargs="*", default=None, help="ONNX models (default: the shipped one)")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_foreign"), help="tiles cache, foreign.json, PNGs")
+    ap.add_argument("--flip-average", action="store_true",
+                    help="each tile also with its ping order reversed, the maps averaged (as `detector eval` does)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     sets = {(r, look): read_dataset(foreign_set(r, look, args.tiles, args.seed, args.out))
@@ -62,7 +64,7 @@ def main() -> None:
     own = generate_with_bar(DatasetConfig(tiles=args.tiles, seed=args.own_seed, split="test"), "own held-out tiles")
     report: dict[str, dict[str, object]] = {}
     for model in args.model or [default_model_path()]:
-        det = OnnxDetector(model, threads=1, score_threshold=0.05)
+        det = OnnxDetector(model, threads=1, score_threshold=0.05, flip_average=args.flip_average)
         own_ap = evaluate(det, own).ap50
         print(f"{model.name}: own held-out AP50 {own_ap:.3f} (seed {args.own_seed})")
         entry: dict[str, object] = {"own_ap50": own_ap}
