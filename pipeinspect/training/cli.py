@@ -45,7 +45,8 @@ def add_parser(subparsers: Any) -> None:
                          "one-sided tiles, crossings within 45 degrees")
     ev.add_argument("--model", default=None, help="ONNX model (default: the shipped one)")
     ev.add_argument("--single-pass", action="store_true",
-                    help="run each tile once (default: also with its ping order reversed, the two maps averaged)")
+                    help="run each tile once (default, for this project's models: also with its ping order reversed, "
+                         "the two maps averaged)")
     ev.add_argument("--yolox", action="store_true", help="the model is a standard YOLOX export")
     ev.add_argument("--input-size", type=flags.integer(16, 8192), nargs=2, default=None, metavar=("H", "W"),
                     help="YOLOX input size")

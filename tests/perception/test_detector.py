@@ -153,6 +153,9 @@ def test_cli_eval_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> No
     assert list(out["bins"]["crossing_deg"]) == ["0-15", "15-45", "45-75", "75-90"]
     assert json.loads((tmp_path / "ev" / "eval.json").read_text()) == out
     assert (tmp_path / "ev" / "ap_by_bin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["detector", "eval", "--tiles", "6", "--seed", "3", "--json", "--single-pass"]) == 0
+    single = json.loads(capsys.readouterr().out)
+    assert single["tiles"] == 6 and single.keys() == out.keys()
 
 
 class _FixedBoxes:
