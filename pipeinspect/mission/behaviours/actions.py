@@ -735,7 +735,8 @@ class InspectSegments(ManeuverLeaf):
         self._extends = 0  # END_EXTENDs flown past the route's end
         self._planned: list[tuple[float, float]] = []  # the route as planned, past a turnabout too (lead-in first)
         self._after_turnabout: list[tuple[float, float]] = []  # the legs past the sharp bend this leg ends at
-        self._bend_at = 0  # the index of that bend in the route
+        self._bend_at = 0  # the index of that bend in the route …
+        self._bend_arc = math.inf  # … and its arc (inf: the route ends at no sharp bend)
         self._overshoots = 0  # END_EXTENDs flown on past it
         self.ctx.camera_sightings.clear()
 
@@ -787,7 +788,7 @@ class InspectSegments(ManeuverLeaf):
             return self.running()
         seen_before = self._camera_at
         self._measure(state)
-        if self._after_turnabout and self._progress > _length(self._route[:self._bend_at + 1]):
+        if self._progress > self._bend_arc:
             # On past a sharp bend the camera may see the next leg's pipe: corrected towards it,
             # the route chased it sideways (and the next leg started from that shift). The camera
             # only says how far on it still sees the pipe (:meth:`_past_corner_shift`).
@@ -818,10 +819,17 @@ class InspectSegments(ManeuverLeaf):
         the pipe's bend lies farther on (at 2 % drift, 23 m past the route's). Fly on END_EXTEND
         along it (at most CORNER_EXTENDS times), so that where the camera loses the pipe places
         the bend (:meth:`_past_corner_shift`). RUNNING (True) while it does."""
-        total = _length(self._route)
-        if self._overshoots >= self.CORNER_EXTENDS or self._camera_progress < total - self.END_SEEN:
+        if not self._fly_on(state, self._overshoots, self.CORNER_EXTENDS):
             return False
         self._overshoots += 1
+        return True
+
+    def _fly_on(self, state: VehicleState, flown: int, most: int) -> bool:
+        """With fewer than ``most`` extensions ``flown`` and the camera's last sighting within END_SEEN
+        of the route's end: the route extended END_EXTEND along its last leg and flown on (True)."""
+        total = _length(self._route)
+        if flown >= most or self._camera_progress < total - self.END_SEEN:
+            return False
         self._route.append(extend_line(self._route[-2], self._route[-1], self.END_EXTEND))
         self._issue(state, max(self._progress, total - self.END_SEEN))
         return True
@@ -830,12 +838,9 @@ class InspectSegments(ManeuverLeaf):
         """The route ran out while the camera still saw the pipe (the side-scan saw its last metres
         late, or a sharp bend ended the track): follow it on along the last leg, END_EXTEND at a
         time, while the camera keeps seeing it near the end (at most MAX_EXTENDS)."""
-        total = _length(self._route)
-        if self._extends >= self.MAX_EXTENDS or self._camera_progress < total - self.END_SEEN:
+        if not self._fly_on(state, self._extends, self.MAX_EXTENDS):
             return False
         self._extends += 1
-        self._route.append(extend_line(self._route[-2], self._route[-1], self.END_EXTEND))
-        self._issue(state, max(self._progress, total - self.END_SEEN))
         if self._pass is not None:
             self._pass.extends += 1
             self._pass.route = (*self._pass.route, self._route[-1])
@@ -904,6 +909,7 @@ class InspectSegments(ManeuverLeaf):
         self._route, self._after_turnabout = _until_turnabout(self._planned, lead_in, self.TURNABOUT_TURN,
                                                               self.OVERSHOOT, positions=positions)
         self._bend_at, self._overshoots = len(self._route) - 2, 0
+        self._bend_arc = _length(self._route[:self._bend_at + 1]) if self._after_turnabout else math.inf
         self._lead_in, self._progress = lead_in, 0.0
         self._leg_starts = [lead_in, *_bends(self._route, lead_in, self.LEASH_TURN)]
         self._leg_behind = []
@@ -1029,7 +1035,7 @@ class InspectSegments(ManeuverLeaf):
         metres (a buried bend: the camera lost it where the sand began).
         """
         total = _length(self._route)
-        corner, last = _length(self._route[:self._bend_at + 1]), self._camera_progress
+        corner, last = self._bend_arc, self._camera_progress
         if (last - self._followed_from < self.CORNER_FOLLOWED or last < corner - self.CORNER_SHORT_MAX
                 or last > total - self.END_SEEN or _length(self._after_turnabout) < self.CORNER_NEXT_MIN):
             return self._shift
