@@ -29,7 +29,14 @@ from numpy.typing import NDArray
 from pipeinspect.config.scenario import Camera
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.pipeline import PipelineModel
-from pipeinspect.world.texture import LABEL_ROCK, SeabedTexture, hash_unit, lattice_hash, value_noise
+from pipeinspect.world.texture import (
+    LABEL_ROCK,
+    SeabedTexture,
+    hash_unit,
+    lattice_hash,
+    lattice_table,
+    value_noise,
+)
 from pipeinspect.world.world import World
 
 LABELS = {"seabed": 0, "pipe": 1, "rock": LABEL_ROCK, "water": 3}
@@ -217,8 +224,13 @@ class DownwardCamera:
         """Sediment colour from the reflectivity patches, with hashed grain detail (world-fixed)."""
         s = np.clip((refl - 0.64) / (1.57 - 0.64), 0.0, 1.0)[..., None]
         base = _MUD + (_SAND - _MUD) * s
-        g = hash_unit(lattice_hash(np.floor(pn * (1.0 / _GRAIN)).astype(np.int64), np.floor(pe * (1.0 / _GRAIN)).astype(np.int64),
-                        self.texture.seed ^ 0x51AB))
+        iu, iv = np.floor(pn * (1.0 / _GRAIN)).astype(np.int64), np.floor(pe * (1.0 / _GRAIN)).astype(np.int64)
+        table = lattice_table(iu, iv, 0)
+        if table is None:
+            g = hash_unit(lattice_hash(iu, iv, self.texture.seed ^ 0x51AB))
+        else:
+            cell_u, cell_v, _, at = table
+            g = hash_unit(lattice_hash(cell_u, cell_v, self.texture.seed ^ 0x51AB)).take(at)
         detail = np.float32(0.8) + np.float32(0.4) * g
         return (base * detail[..., None]).astype(np.float32)
 
@@ -349,6 +361,8 @@ class DownwardCamera:
                 out_a.append(best_a[hit])
         if not out_i:
             return None
+        if len(out_i) == 1:  # one segment's pixels: already in order, each once
+            return out_i[0], out_t[0], out_a[0]
         idx = np.concatenate(out_i)
         tt_all = np.concatenate(out_t)
         aa = np.concatenate(out_a)

@@ -26,7 +26,6 @@ index 0 is nearest the vehicle. Ground range of sample i is ``sqrt(((i+0.5)Δr)�
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -37,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeinspect.config.scenario import SideScan
+from pipeinspect.geo import LocalFrame
 from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.pipeline import PipelineModel
 from pipeinspect.world.texture import SeabedTexture
@@ -67,11 +67,19 @@ class PipeTruth:
     ground_range: float  # m, horizontal, vehicle to the pipe axis along the across-track line
     north: float  # pipe axis crossing point, local m
     east: float
-    lat: float
-    lon: float
     burial: float
     pipeline_name: str
     along: float  # along-pipe distance of the crossing (m)
+    frame: LocalFrame = field(repr=False, compare=False)
+
+    @property
+    def lat(self) -> float:
+        """Latitude (deg) of the crossing point; converted when read (the mission never reads it)."""
+        return self.frame.latlon(self.north, self.east)[0]
+
+    @property
+    def lon(self) -> float:
+        return self.frame.latlon(self.north, self.east)[1]
 
 
 @dataclass
@@ -270,7 +278,6 @@ class SideScanSonar:
         bins += np.arange(2 * p)[:, None] * (n_bins + 1)
         flat = np.bincount(bins.ravel(), weights=energy.ravel(), minlength=2 * p * (n_bins + 1))
         img = self._receiver(flat.reshape(2 * p, n_bins + 1)[:, :n_bins], a[:, 0], depth2, side, phi2)
-        truths = self._georeference(truths)
         out = []
         for i, pose in enumerate(poses):
             truth = {"port": truths[i], "starboard": truths[p + i]}
@@ -279,11 +286,6 @@ class SideScanSonar:
                 pose, est = pose.copy(), _copy(est)
             out.append(Ping(pose.t, img[i], img[p + i], self.range, self.n, pose, est, truth))
         return out
-
-    def _georeference(self, truths: list[PipeTruth | None]) -> list[PipeTruth | None]:
-        frame = self.world.frame
-        return [None if t is None else dataclasses.replace(t, lat=ll[0], lon=ll[1])
-                for t, ll in ((t, frame.latlon(t.north, t.east) if t is not None else (0.0, 0.0)) for t in truths)]
 
     def _receiver(
         self, energy: NDArray[Any], a: NDArray[np.float64], depth: NDArray[np.float64],
@@ -335,51 +337,55 @@ class SideScanSonar:
             plan.append((row, int(lo), int(hi), cross))
         if not plan:
             return
-        qn = np.concatenate([pn[r, lo:hi] for r, lo, hi, _ in plan])
-        qe = np.concatenate([pe[r, lo:hi] for r, lo, hi, _ in plan])
+        # Every candidate point of every row at once (rows are unique, so no write overlaps another).
+        plan_rows = np.array([r for r, _, _, _ in plan], dtype=np.intp)
+        starts = np.array([j0 for _, j0, _, _ in plan], dtype=np.intp)
+        counts = np.array([j1 - j0 for _, j0, j1, _ in plan], dtype=np.intp)
+        rr = np.repeat(plan_rows, counts)
+        cc = np.arange(int(counts.sum()), dtype=np.intp) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+        qn, qe = pn[rr, cc], pe[rr, cc]
         d_all, along_all = np.empty_like(qn), np.empty_like(qn)
         for c in range(0, qn.size, _NEAREST_CHUNK):  # bounds the (points × segments) temporaries
             d_all[c : c + _NEAREST_CHUNK], along_all[c : c + _NEAREST_CHUNK] = pipe.nearest_many(
                 qn[c : c + _NEAREST_CHUNK], qe[c : c + _NEAREST_CHUNK])
         b_all = pipe.burial_at(along_all)
-        start = 0
-        for row, j0, j1, cross in plan:
-            sl = slice(j0, j1)
-            d, b = d_all[start : start + j1 - j0], b_all[start : start + j1 - j0]
-            start += j1 - j0
-            zc = rho * (1.0 - 2.0 * b)
-            top = zc + np.sqrt(np.maximum(rho * rho - d * d, 0.0))
-            on = (d < rho) & (b < 1.0) & (top > up[row, sl])  # fully buried: under the sand, no geometry
-            up[row, sl] = np.where(on, top, up[row, sl])
-            # A partly buried pipe carries a sediment veneer: its reflectivity falls toward the seabed's.
-            pipe_refl = refl[row, sl] + (_PIPE_REFLECTIVITY - refl[row, sl]) * (1.0 - b)
-            refl[row, sl] = np.where(on, pipe_refl, refl[row, sl])
-            if cross is None:
-                continue
-            yc, along_c, sin_a = cross
-            burial = float(pipe.burial_at(along_c))
+        zc = rho * (1.0 - 2.0 * b_all)
+        top = zc + np.sqrt(np.maximum(rho * rho - d_all * d_all, 0.0))
+        up_q, refl_q = up[rr, cc], refl[rr, cc]
+        on = (d_all < rho) & (b_all < 1.0) & (top > up_q)  # fully buried: under the sand, no geometry
+        up[rr, cc] = np.where(on, top, up_q)
+        # A partly buried pipe carries a sediment veneer: its reflectivity falls toward the seabed's.
+        refl[rr, cc] = np.where(on, refl_q + (_PIPE_REFLECTIVITY - refl_q) * (1.0 - b_all), refl_q)
+        crossed = [(row, cross) for row, _, _, cross in plan if cross is not None]
+        if not crossed:
+            return
+        burials = pipe.burial_at(np.array([cross[1] for _, cross in crossed]))
+        truth_rows: list[tuple[int, tuple[float, float, float], float, float]] = []
+        for (row, (yc, along_c, sin_a)), burial in zip(crossed, burials.tolist(), strict=True):
             if burial >= 1.0:
                 continue
             prev = truths[row]
             if prev is not None and prev.ground_range <= yc:
                 continue
-            zc_c = rho * (1.0 - 2.0 * burial)
             seabed = self.world.bathymetry.depth_at(north[row] + yc * dn[row, 0], east[row] + yc * de[row, 0])
-            hc = seabed - depth[row]  # sonar height above the local seabed level
-            # Near face: closest point of the pipe's section in the ping plane (an ellipse).
-            sy = yc + (rho / max(sin_a, 0.05)) * _SECTION_COS
-            sz = zc_c + rho * _SECTION_SIN
-            keep = sz >= 0.0
-            rs = np.hypot(sy[keep], hc - sz[keep])
-            r_near = float(rs.min())
+            truth_rows.append((row, (yc, along_c, sin_a), burial, seabed - depth[row]))  # sonar height above the seabed
+        if not truth_rows:
+            return
+        # Near face: closest point of the pipe's section in each ping plane (an ellipse).
+        yc_a = np.array([c[0] for _, c, _, _ in truth_rows])
+        stretch = np.array([rho / max(c[2], 0.05) for _, c, _, _ in truth_rows])
+        zc_c = np.array([rho * (1.0 - 2.0 * burial) for _, _, burial, _ in truth_rows])
+        hc = np.array([h for _, _, _, h in truth_rows])
+        sy = yc_a[:, None] + stretch[:, None] * _SECTION_COS
+        sz = zc_c[:, None] + rho * _SECTION_SIN
+        r_near_all = np.where(sz >= 0.0, np.hypot(sy, hc[:, None] - sz), np.inf).min(axis=1)
+        for (row, (yc, along_c, _), burial, _), r_near in zip(truth_rows, r_near_all.tolist(), strict=True):
             if r_near >= self.range:
                 continue
-            cn_, ce_ = north[row] + yc * dn[row, 0], east[row] + yc * de[row, 0]
-            lat, lon = math.nan, math.nan  # filled by _georeference
             truths[row] = PipeTruth(
                 sample=int(r_near / self.dr), slant_range=r_near, ground_range=float(yc),
-                north=float(cn_), east=float(ce_), lat=lat, lon=lon, burial=burial,
-                pipeline_name=pipe.name, along=float(along_c),
+                north=float(north[row] + yc * dn[row, 0]), east=float(east[row] + yc * de[row, 0]),
+                burial=burial, pipeline_name=pipe.name, along=float(along_c), frame=self.world.frame,
             )
 
 

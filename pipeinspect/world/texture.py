@@ -58,6 +58,25 @@ def hash_unit(h: NDArray[np.uint32]) -> F32:
     return (h >> np.uint32(8)).astype(np.float32) * np.float32(1.0 / (1 << 24))
 
 
+def lattice_table(iu: NDArray[np.int64], iv: NDArray[np.int64], pad: int) -> tuple[NDArray[np.int64], NDArray[np.int64], int, NDArray[np.intp]] | None:
+    """The lattice cells that points fall in, as a small table: (cell u, cell v, row length, each
+    point's flat index), over the points' bounding box grown by ``pad`` cells up in u and v.
+
+    A field that is a function of the cell alone (a hash of it) is then computed once per cell
+    and gathered, the same numbers as computing it per point. None where the table would not be
+    much smaller than the points (spread-out points, few of them).
+    """
+    if iu.size < 64:
+        return None
+    u0, v0 = int(iu.min()), int(iv.min())
+    nu, nv = int(iu.max()) - u0 + 1 + pad, int(iv.max()) - v0 + 1 + pad
+    if nu * nv * 4 > iu.size:
+        return None
+    cu = np.repeat(np.arange(u0, u0 + nu, dtype=np.int64), nv)
+    cv = np.tile(np.arange(v0, v0 + nv, dtype=np.int64), nu)
+    return cu, cv, nv, ((iu - u0) * nv + (iv - v0)).astype(np.intp)
+
+
 def value_noise(x: F64, y: F64, scale: float, salt: int) -> F32:
     """Smooth value noise in [-1, 1] with feature size ``scale`` metres, continuous everywhere."""
     u = x * (1.0 / scale)
@@ -70,10 +89,16 @@ def value_noise(x: F64, y: F64, scale: float, salt: int) -> F32:
     tv = (v - fv).astype(np.float32)
     su = tu * tu * (3.0 - 2.0 * tu)
     sv = tv * tv * (3.0 - 2.0 * tv)
-    c00 = hash_unit(lattice_hash(iu, iv, salt))
-    c10 = hash_unit(lattice_hash(iu + 1, iv, salt))
-    c01 = hash_unit(lattice_hash(iu, iv + 1, salt))
-    c11 = hash_unit(lattice_hash(iu + 1, iv + 1, salt))
+    table = lattice_table(iu, iv, 1)
+    if table is None:
+        c00 = hash_unit(lattice_hash(iu, iv, salt))
+        c10 = hash_unit(lattice_hash(iu + 1, iv, salt))
+        c01 = hash_unit(lattice_hash(iu, iv + 1, salt))
+        c11 = hash_unit(lattice_hash(iu + 1, iv + 1, salt))
+    else:  # the corners' hashes once per lattice cell, gathered (a block of points spans few cells)
+        cu, cv, nv, at = table
+        corner = hash_unit(lattice_hash(cu, cv, salt))
+        c00, c10, c01, c11 = corner.take(at), corner.take(at + nv), corner.take(at + 1), corner.take(at + nv + 1)
     a = c00 + su * (c10 - c00)
     b = c01 + su * (c11 - c01)
     return (a + sv * (b - a)) * np.float32(2.0) - np.float32(1.0)
@@ -198,24 +223,36 @@ class SeabedTexture:
         fv = np.floor(e * (1.0 / _ROCK_CELL))
         iu = fu.astype(np.int64)
         iv = fv.astype(np.int64)
-        present = hash_unit(lattice_hash(iu, iv, self._salts[3])) < np.float32(self.rock_prob)
+        table = lattice_table(iu, iv, 0)
+        if table is None:
+            cell_u, cell_v, at = iu, iv, None
+        else:  # each cell's rock drawn once, gathered for its points
+            cell_u, cell_v, _, at = table
+        present = hash_unit(lattice_hash(cell_u, cell_v, self._salts[3])) < np.float32(self.rock_prob)
+        if at is not None:
+            present = present.take(at)
         height = np.full(n.shape, -np.inf, np.float32)
         inside = np.zeros(n.shape, bool)
         idx = np.nonzero(present)
         if idx[0].size == 0:
             return height, inside
-        iu, iv, fu, fv = iu[idx], iv[idx], fu[idx], fv[idx]
-        h2 = lattice_hash(iu, iv, self._salts[4])
+        fu, fv = fu[idx], fv[idx]
+        if at is None:
+            cell_u, cell_v = iu[idx], iv[idx]
+        h2 = lattice_hash(cell_u, cell_v, self._salts[4])
         radius = np.float32(_ROCK_R_MIN) + np.float32(_ROCK_R_MAX - _ROCK_R_MIN) * hash_unit(h2) ** 2
         free = np.float32(_ROCK_CELL - 2.0 * _ROCK_R_MAX)
-        cu = np.float32(_ROCK_R_MAX) + free * hash_unit(lattice_hash(iu, iv, self._salts[5]))
-        cv = np.float32(_ROCK_R_MAX) + free * hash_unit(lattice_hash(iu, iv, self._salts[6]))
+        cu = np.float32(_ROCK_R_MAX) + free * hash_unit(lattice_hash(cell_u, cell_v, self._salts[5]))
+        cv = np.float32(_ROCK_R_MAX) + free * hash_unit(lattice_hash(cell_u, cell_v, self._salts[6]))
+        ph = np.float32(2.0 * math.pi) * hash_unit(h2 ^ np.uint32(0x9E3779B9))
+        if at is not None:
+            cell = at[idx]
+            radius, cu, cv, ph = radius.take(cell), cu.take(cell), cv.take(cell), ph.take(cell)
         du = (n[idx] - fu * _ROCK_CELL).astype(np.float32) - cu
         dv = (e[idx] - fv * _ROCK_CELL).astype(np.float32) - cv
         d2 = (du * du + dv * dv) / (radius * radius)
         # Lumpiness: azimuthal harmonics with a per-rock phase.
         ang = np.arctan2(dv, du)
-        ph = np.float32(2.0 * math.pi) * hash_unit(h2 ^ np.uint32(0x9E3779B9))
         d2 = d2 * (np.float32(1.0) + np.float32(0.18) * np.sin(np.float32(3.0) * ang + ph))
         ins = d2 < 1.0
         # Only points on a rock get its surface (most of a rock's cell is bare seabed).

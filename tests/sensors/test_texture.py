@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeinspect.config.scenario import Seabed
-from pipeinspect.world.texture import LABEL_ROCK, SeabedTexture
+from pipeinspect.world.texture import LABEL_ROCK, SeabedTexture, lattice_table, value_noise
 
 
 def test_adjacent_blocks_evaluated_separately_agree() -> None:
@@ -43,3 +43,21 @@ def test_seeded_and_rocks_follow_density() -> None:
     assert 0.003 < frac < 0.03
     assert not (SeabedTexture(Seabed(rock_density=0.0), 3).label(n, e) == LABEL_ROCK).any()
     assert isinstance(float(a.relief(1.0, 2.0)), float)
+
+
+def test_a_compact_block_hashed_once_per_cell_is_the_same_seabed_as_point_by_point() -> None:
+    """Points packed in few lattice cells (a ping block, a camera footprint) hash each cell once
+    and gather; fewer than 64 points hash every point. Both must give the same numbers, bit for bit."""
+    tex = SeabedTexture(Seabed(rock_density=0.03), seed=12)
+    rng = np.random.default_rng(5)
+    n, e = 200.0 + rng.uniform(0.0, 30.0, (40, 500)), -60.0 + rng.uniform(0.0, 30.0, (40, 500))
+    assert lattice_table(np.floor(n / 6.0).astype(np.int64), np.floor(e / 6.0).astype(np.int64), 0) is not None
+    block = tex.sample(n, e)
+    assert (block.label == LABEL_ROCK).any()
+    by_point = [tex.sample(n.ravel()[i : i + 50], e.ravel()[i : i + 50]) for i in range(0, n.size, 50)]
+    for field in ("relief", "reflectivity", "label"):
+        assert np.array_equal(np.concatenate([getattr(s, field) for s in by_point]), getattr(block, field).ravel())
+    for scale in (0.07, 9.0):
+        noise = value_noise(n, e, scale, 77)
+        assert np.array_equal(np.concatenate([value_noise(n.ravel()[i : i + 50], e.ravel()[i : i + 50], scale, 77)
+                                              for i in range(0, n.size, 50)]), noise.ravel())
