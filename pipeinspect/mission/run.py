@@ -414,11 +414,14 @@ class MissionRun:
 
     def _camera_sighting(self, truth: Any, frame: Any, along: dict[str, Any]) -> None:
         """Where the camera sees the pipe, for the inspection's cross-track correction."""
-        from pipeinspect.perception.camera_offset import sighting_from_segmentation, sighting_from_visible
+        from pipeinspect.perception.camera_offset import sighting_from_pixels, sighting_from_visible
 
         mount = self.scenario.sensors.camera.mount_forward_m
-        sighting = (sighting_from_segmentation(truth.t, frame.segmentation, frame.depth, frame.K, mount)
-                    if frame is not None else sighting_from_visible(self.world, truth, along, mount))
+        if frame is not None:
+            rows, cols, depths = frame.pipe_pixels
+            sighting = sighting_from_pixels(truth.t, rows, cols, depths, frame.K, mount)
+        else:
+            sighting = sighting_from_visible(self.world, truth, along, mount)
         if sighting is not None:
             self.ctx.camera_sightings.append(sighting)
 

@@ -35,13 +35,19 @@ class CameraSighting:
 def sighting_from_segmentation(t: float, segmentation: NDArray[np.uint8], depth: NDArray[np.float32],
                                K: NDArray[np.float64], mount_forward: float) -> CameraSighting | None:
     """Back-project the segmentation's pipe pixels (camera x = starboard, y = aft, z = down)."""
-    mask = segmentation == PIPE_LABEL
-    if int(mask.sum()) < MIN_PIXELS:
+    v, u = np.nonzero(segmentation == PIPE_LABEL)
+    return sighting_from_pixels(t, v, u, depth[v, u], K, mount_forward)
+
+
+def sighting_from_pixels(t: float, v: NDArray[np.intp], u: NDArray[np.intp], z: NDArray[np.float32],
+                         K: NDArray[np.float64], mount_forward: float) -> CameraSighting | None:
+    """:func:`sighting_from_segmentation` from the pipe pixels themselves (rows ``v``, columns ``u``
+    in row-major order, planar depths ``z``): a frame knows them without computing every pixel."""
+    if len(v) < MIN_PIXELS:
         return None
-    v, u = np.nonzero(mask)
-    z = depth[v, u].astype(np.float64)
-    x = (u + 0.5 - K[0, 2]) / K[0, 0] * z
-    y = (v + 0.5 - K[1, 2]) / K[1, 1] * z
+    zf = np.asarray(z).astype(np.float64)
+    x = (u + 0.5 - K[0, 2]) / K[0, 0] * zf
+    y = (v + 0.5 - K[1, 2]) / K[1, 1] * zf
     return CameraSighting(t, mount_forward - float(np.median(y)), float(np.median(x)))
 
 

@@ -19,6 +19,7 @@ down, z optical axis) with image-up = forward. ``T_BS`` maps body points to sens
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,6 +32,7 @@ from pipeinspect.vehicle.state import VehicleState
 from pipeinspect.world.pipeline import PipelineModel
 from pipeinspect.world.texture import (
     LABEL_ROCK,
+    SeabedSample,
     SeabedTexture,
     hash_unit,
     lattice_hash,
@@ -80,30 +82,45 @@ R_BS = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # columns
 class CameraFrame:
     """One rendered frame; ``pipe_along`` maps pipeline name → imaged along-pipe distances (m).
 
-    The colour image is shaded when ``rgb`` is first read: the mission itself uses only the
-    segmentation and depth, so a run with no recorder or report reading the pixels never pays for
-    colouring them. The pixels are the same whenever they are read (the shading is a pure function
-    of what the frame holds; the sensor noise is drawn when the frame is made).
+    The pixels are computed when first read: the seabed under every pixel (``segmentation``,
+    ``depth``) and the colour image (``rgb``). The mission itself needs only where the pipe is in
+    the image (:attr:`pipe_pixels`, found at render time), so a run with no recorder or report
+    reading the pixels never pays for them. They are the same whenever they are read (pure
+    functions of what the frame holds; the sensor noise is drawn when the frame is made).
     """
 
     t: float
-    segmentation: NDArray[np.uint8]
-    depth: NDArray[np.float32]
     K: NDArray[np.float64]
     T_BS: NDArray[np.float64]
     pose: VehicleState
-    pipe_along: dict[str, NDArray[np.float64]] = field(default_factory=dict)
-    shade: Callable[[], NDArray[np.uint8]] | None = field(default=None, repr=False, compare=False)
+    pipe_along: dict[str, NDArray[np.float64]]
+    pipe_pixels: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float32]]  # (row, col, depth) labelled pipe
+    surface: Callable[[], tuple[NDArray[np.uint8], NDArray[np.float32]]] = field(repr=False, compare=False)
+    shade: Callable[[], NDArray[np.uint8]] = field(repr=False, compare=False)
+    _surface: tuple[NDArray[np.uint8], NDArray[np.float32]] | None = field(default=None, repr=False, compare=False)
     _rgb: NDArray[np.uint8] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def segmentation(self) -> NDArray[np.uint8]:
+        """(H, W) uint8 labels (:data:`LABELS`)."""
+        return self._pixels()[0]
+
+    @property
+    def depth(self) -> NDArray[np.float32]:
+        """(H, W) float32 planar depth (m, along the optical axis)."""
+        return self._pixels()[1]
 
     @property
     def rgb(self) -> NDArray[np.uint8]:
         """(H, W, 3) uint8 colour image."""
         if self._rgb is None:
-            if self.shade is None:
-                raise ValueError("CameraFrame has neither pixels nor a way to shade them")
-            self._rgb, self.shade = self.shade(), None
+            self._rgb = self.shade()
         return self._rgb
+
+    def _pixels(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+        if self._surface is None:
+            self._surface = self.surface()
+        return self._surface
 
 
 class DownwardCamera:
@@ -171,40 +188,63 @@ class DownwardCamera:
         t = np.where(valid, np.float32(d0 - c[2]) / denom, np.float32(1e4))
         pn = c[0] + (t * d[..., 0]).astype(np.float64)
         pe = c[1] + (t * d[..., 1]).astype(np.float64)
-        tex = self.texture.sample_lines(pn, pe)
-        depth = (t - tex.relief / denom).astype(np.float32)  # the surface is ``relief`` above the plane
-        label = tex.label.copy() if image else tex.label
+        # The seabed's relief only where a pipe might show (it may hide the pipe); under every pixel
+        # only when the frame's pixels are read. ``surface`` is ``relief`` above the plane.
+        flat_t, flat_denom = t.ravel(), denom.ravel()
+        depth = np.zeros(t.size, np.float32)
+        known = np.zeros(t.size, bool)
         pipe_along: dict[str, NDArray[np.float64]] = {}
-        pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64]]] = []  # (flat index, along), in pipe order
+        pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float32]]] = []  # (flat index, along, depth)
         for pipe in self.world.pipelines:
-            hit = self._pipe_hits(pipe, c, d, pn, pe, depth)
+            hit = self._pipe_hits(pipe, c, d, pn, pe)
             if hit is None:
                 continue
             idx, hit_t, along = hit
-            on = hit_t < depth.ravel()[idx]
+            new = idx[~known[idx]]
+            if new.size:
+                relief = self.texture.sample_lines_at(pn, pe, new).relief
+                depth[new] = (flat_t[new] - relief / flat_denom[new]).astype(np.float32)
+                known[new] = True
+            on = hit_t < depth[idx]
             if not on.any():
                 continue
             idx, hit_t, along = idx[on], hit_t[on], along[on]
-            depth.ravel()[idx] = hit_t
-            if image:
-                label.ravel()[idx] = LABELS["pipe"]
-                pipe_pixels.append((idx, along))
+            depth[idx] = hit_t
+            pipe_pixels.append((idx, along, hit_t))
             seen = hit_t * self._norm.ravel()[idx] <= self.spec.visibility_m
             if seen.any():
                 pipe_along[pipe.name] = np.unique(np.round(along[seen] / ALONG_RES)) * ALONG_RES
         if not image:
             return pipe_along
-        rng_m = depth * self._norm
-        label[rng_m > self.spec.visibility_m] = LABELS["water"]
-        noise = self._noise(rng_m.size * 3) if self.rng is not None and self.spec.noise_sigma > 0.0 else None
-        rock = tex.label == LABEL_ROCK
+        noise = self._noise(t.size * 3) if self.rng is not None and self.spec.noise_sigma > 0.0 else None
+        pix = (np.zeros(0, np.intp) if not pipe_pixels else pipe_pixels[0][0] if len(pipe_pixels) == 1
+               else np.unique(np.concatenate([p[0] for p in pipe_pixels])))  # one pipe's: in order, each once
+        pix = pix[~(depth[pix] * self._norm.ravel()[pix] > self.spec.visibility_m)]  # beyond it: water
+        w = self.spec.width
+
+        @functools.cache
+        def surface_and_texture() -> tuple[NDArray[np.uint8], NDArray[np.float32], NDArray[np.float32], SeabedSample]:
+            tex = self.texture.sample_lines(pn, pe)
+            full = (t - tex.relief / denom).astype(np.float32)
+            label = tex.label.copy()
+            for idx, _, hit_t in pipe_pixels:
+                full.ravel()[idx] = hit_t
+                label.ravel()[idx] = LABELS["pipe"]
+            rng_m = full * self._norm
+            label[rng_m > self.spec.visibility_m] = LABELS["water"]
+            return label, full, rng_m, tex
+
+        def surface() -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+            label, full, _, _ = surface_and_texture()
+            return label, full
 
         def shade() -> NDArray[np.uint8]:
-            albedo = self._albedo(tex.reflectivity, pn, pe, rock, pipe_pixels)
-            return self._shade(depth, rng_m, albedo, d0, noise)
+            _, full, rng_m, tex = surface_and_texture()
+            albedo = self._albedo(tex.reflectivity, pn, pe, tex.label == LABEL_ROCK, [(i, a) for i, a, _ in pipe_pixels])
+            return self._shade(full, rng_m, albedo, d0, noise)
 
-        return CameraFrame(pose.t, label.astype(np.uint8), depth, self.K.copy(), self.T_BS.copy(), pose.copy(),
-                           pipe_along, shade)
+        return CameraFrame(pose.t, self.K.copy(), self.T_BS.copy(), pose.copy(), pipe_along,
+                           (pix // w, pix % w, depth[pix]), surface, shade)
 
     def _albedo(self, refl: NDArray[np.float32], pn: NDArray[np.float64], pe: NDArray[np.float64],
                 rock: NDArray[np.bool_], pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64]]]) -> NDArray[np.float32]:
@@ -282,7 +322,7 @@ class DownwardCamera:
 
     def _pipe_hits(
         self, pipe: PipelineModel, c: NDArray[np.float64], d: NDArray[np.float32], pn: NDArray[np.float64],
-        pe: NDArray[np.float64], depth: NDArray[np.float32],
+        pe: NDArray[np.float64],
     ) -> tuple[NDArray[np.intp], NDArray[np.float32], NDArray[np.float64]] | None:
         """Pixels whose ray meets an exposed stretch of the pipe: (flat index, planar depth, along)."""
         rho = 0.5 * pipe.diameter

@@ -149,27 +149,48 @@ class SeabedTexture:
         every 0.4 m, and interpolated linearly along each row (relative error < 1e-3).
         Ripples and rocks are evaluated at every point.
         """
+        return self._lines(north, east, None, stride)
+
+    def sample_lines_at(self, north: F64, east: F64, at: NDArray[np.intp], stride: int = 16) -> SeabedSample:
+        """``sample_lines(north, east)`` at the points ``at`` (indices into the flattened rows),
+        the same numbers bit for bit, computing only those points and their rows' knots (1-D)."""
+        return self._lines(north, east, np.asarray(at, dtype=np.intp), stride)
+
+    def _lines(self, north: F64, east: F64, at: NDArray[np.intp] | None, stride: int) -> SeabedSample:
         n = np.asarray(north, dtype=np.float64)
         e = np.asarray(east, dtype=np.float64)
-        if n.ndim != 2 or n.shape[1] < 4:
-            return self.sample(n, e)
-        spacing = math.hypot(n[0, -1] - n[0, 0], e[0, -1] - e[0, 0]) / (n.shape[1] - 1)  # mean, row 0
-        stride = int(min(stride, max(1.0, _SMOOTH_STEP / max(spacing, 1e-6))))
-        if stride <= 1 or n.shape[1] <= 2 * stride:
-            return self.sample(n, e)
+        if n.ndim == 2 and n.shape[1] >= 4:
+            spacing = math.hypot(n[0, -1] - n[0, 0], e[0, -1] - e[0, 0]) / (n.shape[1] - 1)  # mean, row 0
+            stride = int(min(stride, max(1.0, _SMOOTH_STEP / max(spacing, 1e-6))))
+        if n.ndim != 2 or n.shape[1] < 4 or stride <= 1 or n.shape[1] <= 2 * stride:
+            return self.sample(n, e) if at is None else self.sample(n.ravel()[at], e.ravel()[at])
         cols = np.arange(0, n.shape[1], stride)
         if cols[-1] != n.shape[1] - 1:
             cols = np.append(cols, n.shape[1] - 1)
-        sed_c, warp_c = self._smooth(n[:, cols], e[:, cols])
         seg = np.minimum(np.arange(n.shape[1]) // stride, len(cols) - 2)
         lo, hi = cols[seg], cols[seg + 1]
         w = ((np.arange(n.shape[1]) - lo) / (hi - lo)).astype(np.float32)
-        # ``seg`` runs in steps: repeating each knot value (and difference) its count of points is
-        # ``a[seg] + w·(a[seg + 1] − a[seg])`` with the same numbers, without gathering every point.
-        counts = np.bincount(seg, minlength=len(cols) - 1)
-        sediment = np.repeat(sed_c[:, :-1], counts, axis=-1) + w * np.repeat(np.diff(sed_c, axis=-1), counts, axis=-1)
-        warp = np.repeat(warp_c[..., :-1], counts, axis=-1) + w * np.repeat(np.diff(warp_c, axis=-1), counts, axis=-1)
-        return self._finish(n, e, sediment, warp)
+        if at is None:
+            sed_c, warp_c = self._smooth(n[:, cols], e[:, cols])
+            # ``seg`` runs in steps: repeating each knot value (and difference) its count of points is
+            # ``a[seg] + w·(a[seg + 1] − a[seg])`` with the same numbers, without gathering every point.
+            counts = np.bincount(seg, minlength=len(cols) - 1)
+            sediment = np.repeat(sed_c[:, :-1], counts, axis=-1) + w * np.repeat(np.diff(sed_c, axis=-1), counts, axis=-1)
+            warp = np.repeat(warp_c[..., :-1], counts, axis=-1) + w * np.repeat(np.diff(warp_c, axis=-1), counts, axis=-1)
+            return self._finish(n, e, sediment, warp)
+        # Only the knots either side of the points, each once (the smooth fields are pointwise).
+        row, col = np.divmod(at, n.shape[1])
+        left = row * len(cols) + seg[col]
+        needed = np.zeros(n.shape[0] * len(cols), bool)
+        needed[left] = needed[left + 1] = True
+        knots = np.flatnonzero(needed)
+        slot = np.cumsum(needed) - 1  # knot id → its place in ``knots``
+        kr, kc = np.divmod(knots, len(cols))
+        sed_k, warp_k = self._smooth(n[kr, cols[kc]], e[kr, cols[kc]])
+        a, b, wk = slot[left], slot[left + 1], w[col]
+        sediment = sed_k[a] + wk * (sed_k[b] - sed_k[a])
+        warp = warp_k[:, a] + wk * (warp_k[:, b] - warp_k[:, a])
+        return self._finish(n.ravel()[at], e.ravel()[at], sediment, warp)
 
     def _smooth(self, n: F64, e: F64) -> tuple[F32, F32]:
         s = self._salts

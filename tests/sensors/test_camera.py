@@ -117,3 +117,22 @@ def test_pipe_seen_is_render_pipe_along_without_the_image():
             assert np.array_equal(frame[name], fast[name])
         seen_any += bool(frame)
     assert seen_any >= 3
+
+
+def test_the_pipe_pixels_known_at_render_are_the_segmentations_and_give_the_same_sighting() -> None:
+    """A frame finds its pipe pixels without computing the seabed under every pixel; computed
+    later, the segmentation and depth hold exactly those pixels as pipe, at those depths."""
+    from pipeinspect.perception.camera_offset import sighting_from_pixels, sighting_from_segmentation
+
+    cam = camera(pipe_east=0.4, ripples=0.05, visibility_m=4.0)
+    found = 0
+    for alt in (2.5, 3.6, 4.1):  # the last: part of the pipe lies beyond the visibility
+        frame = cam.render(pose(altitude=alt, phi=0.15))
+        rows, cols, depths = frame.pipe_pixels
+        v, u = np.nonzero(frame.segmentation == LABELS["pipe"])
+        assert np.array_equal(rows, v) and np.array_equal(cols, u)
+        assert np.array_equal(depths, frame.depth[v, u])
+        a = sighting_from_pixels(1.0, rows, cols, depths, frame.K, 0.5)
+        assert a == sighting_from_segmentation(1.0, frame.segmentation, frame.depth, frame.K, 0.5)
+        found += a is not None
+    assert found >= 2

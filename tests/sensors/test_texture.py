@@ -61,3 +61,19 @@ def test_a_compact_block_hashed_once_per_cell_is_the_same_seabed_as_point_by_poi
         noise = value_noise(n, e, scale, 77)
         assert np.array_equal(np.concatenate([value_noise(n.ravel()[i : i + 50], e.ravel()[i : i + 50], scale, 77)
                                               for i in range(0, n.size, 50)]), noise.ravel())
+
+
+def test_the_lines_sampled_at_some_points_are_those_points_of_the_whole_lines() -> None:
+    """A camera frame asks for the seabed under a few pixels first (where the pipe may show):
+    ``sample_lines_at`` must give exactly what ``sample_lines`` gives there."""
+    tex = SeabedTexture(Seabed(rock_density=0.03), seed=5)
+    rng = np.random.default_rng(1)
+    for shape, span in (((240, 320), 3.0), ((64, 1000), 50.0)):  # a camera footprint, a ping block
+        r, c = np.arange(shape[0])[:, None] * 0.01, np.linspace(0.0, span, shape[1])[None, :]
+        n, e = 100.0 + r + 0.3 * c, 40.0 + c + 0.2 * r
+        whole = tex.sample_lines(n, e)
+        for k in (1, 10, 500, 5000):
+            at = np.sort(rng.choice(n.size, k, replace=False))
+            some = tex.sample_lines_at(n, e, at)
+            for field in ("relief", "reflectivity", "label"):
+                assert np.array_equal(getattr(whole, field).ravel()[at], getattr(some, field))
