@@ -59,6 +59,7 @@ _EXPOSURE = 24.0  # lamp → linear image scale (seabed at 3 m ≈ mid-grey afte
 
 
 _WHITE_BALANCE = np.array([1.9, 1.0, 1.05], np.float32)  # fixed camera WB for the lamp at ~3 m
+_BLOCK_PX = 16  # pixels a side of the blocks a pipe's candidate pixels are first looked for in
 _GRAIN = 0.025  # m: sand grain / shell-hash cell size for the albedo detail
 _GAIN = (np.float32(_EXPOSURE) * _WHITE_BALANCE).astype(np.float32)
 _LUT_SIZE = 8192
@@ -149,6 +150,17 @@ class DownwardCamera:
         self._bank: NDArray[np.float32] | None = None
         # Off-axis slope of each pixel's ray plus margin for roll/pitch: bounds crown-to-seabed parallax.
         self._off_axis = (np.hypot(uu, vv).ravel() + 0.2).astype(np.float32)
+        # Blocks of pixels: each block's seabed footprint is the quadrilateral of its corner pixels'
+        # (the image of a rectangle under the ray-plane map, a projective one), so a pipe whose
+        # axis is far from all four corners' quadrilateral has no pixel of the block near it.
+        r0, c0 = np.arange(0, h, _BLOCK_PX), np.arange(0, w, _BLOCK_PX)
+        r1, c1 = np.minimum(r0 + _BLOCK_PX, h) - 1, np.minimum(c0 + _BLOCK_PX, w) - 1
+        self._block_corners = np.stack([(ra[:, None] * w + ca[None, :]).ravel()
+                                        for ra, ca in ((r0, c0), (r0, c1), (r1, c0), (r1, c1))])
+        rows, cols = np.divmod(np.arange(h * w), w)
+        self._block_of_pixel = (rows // _BLOCK_PX) * len(c0) + cols // _BLOCK_PX
+        self._block_off_axis = np.zeros(len(r0) * len(c0), np.float32)
+        np.maximum.at(self._block_off_axis, self._block_of_pixel, self._off_axis)
 
     # -- geometry ----------------------------------------------------------------------
     def pose_of(self, pose: VehicleState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -184,6 +196,7 @@ class DownwardCamera:
         d0, gn, ge = self._plane(c)
         denom = d[..., 2] - np.float32(gn) * d[..., 0] - np.float32(ge) * d[..., 1]
         valid = denom > 1e-6
+        all_valid = bool(valid.all())
         denom = np.where(valid, denom, np.float32(1.0))
         t = np.where(valid, np.float32(d0 - c[2]) / denom, np.float32(1e4))
         pn = c[0] + (t * d[..., 0]).astype(np.float64)
@@ -196,7 +209,7 @@ class DownwardCamera:
         pipe_along: dict[str, NDArray[np.float64]] = {}
         pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float32]]] = []  # (flat index, along, depth)
         for pipe in self.world.pipelines:
-            hit = self._pipe_hits(pipe, c, d, pn, pe)
+            hit = self._pipe_hits(pipe, c, d, pn, pe, all_valid)
             if hit is None:
                 continue
             idx, hit_t, along = hit
@@ -320,11 +333,32 @@ class DownwardCamera:
         np.clip(lin, 0.0, _LUT_SIZE - 1, out=lin)
         return _GAMMA_LUT[lin.astype(np.int32)]
 
+    def _near_blocks(self, fn: NDArray[np.float64], fe: NDArray[np.float64], p0: NDArray[np.float64],
+                     sd: NDArray[np.float64], seg_len: float, rho: float, diameter: float, slack: float) -> NDArray[np.intp]:
+        """The pixels (flat, in order) of the blocks whose footprint may hold a pipe candidate of
+        the segment from ``p0`` along ``sd``: a superset of :meth:`_pipe_hits`' candidates.
+
+        Across and along the axis are linear in the seabed point, so over a block's footprint
+        (a convex quadrilateral) they range between their values at its corners (1 mm margin for
+        the rounding of the pixels' own points)."""
+        rel_n, rel_e = fn[self._block_corners] - p0[0], fe[self._block_corners] - p0[1]  # (4, blocks)
+        across = rel_n * sd[1] - rel_e * sd[0]
+        along = rel_n * sd[0] + rel_e * sd[1]
+        lo, hi = across.min(axis=0), across.max(axis=0)
+        nearest = np.where((lo < 0.0) & (hi > 0.0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
+        margin = 1e-3
+        keep = ((nearest < (rho + 0.05) + diameter * self._block_off_axis + margin)
+                & (along.max(axis=0) > -slack - margin) & (along.min(axis=0) < seg_len + slack + margin))
+        return np.flatnonzero(keep[self._block_of_pixel])
+
     def _pipe_hits(
         self, pipe: PipelineModel, c: NDArray[np.float64], d: NDArray[np.float32], pn: NDArray[np.float64],
-        pe: NDArray[np.float64],
+        pe: NDArray[np.float64], all_valid: bool,
     ) -> tuple[NDArray[np.intp], NDArray[np.float32], NDArray[np.float64]] | None:
-        """Pixels whose ray meets an exposed stretch of the pipe: (flat index, planar depth, along)."""
+        """Pixels whose ray meets an exposed stretch of the pipe: (flat index, planar depth, along).
+
+        ``all_valid``: every ray meets the seabed plane (its footprint is then a projective image
+        of the pixel grid, and far blocks of pixels are skipped)."""
         rho = 0.5 * pipe.diameter
         # A ray can only hit the pipe (crown ≤ 2ρ above the seabed) if its seabed hit is close to the axis.
         slack = rho + pipe.diameter * (self._tan_half_diag + 0.2) + 0.05
@@ -343,10 +377,14 @@ class DownwardCamera:
             sd = pipe.seg_dir[i]
             if _point_segment_distance(c[:2], p0, p1) > reach:
                 continue
-            rel_n, rel_e = fn - p0[0], fe - p0[1]
+            px = self._near_blocks(fn, fe, p0, sd, float(pipe.seg_len[i]), rho, pipe.diameter, slack) if all_valid else None
+            if px is not None and px.size == 0:
+                continue
+            rel_n, rel_e = (fn - p0[0], fe - p0[1]) if px is None else (fn[px] - p0[0], fe[px] - p0[1])
             perp = np.abs(rel_n * sd[1] - rel_e * sd[0])
             s_h = rel_n * sd[0] + rel_e * sd[1]
-            cand = np.nonzero((perp < slack_px) & (s_h > -slack) & (s_h < pipe.seg_len[i] + slack))[0]
+            near = (perp < (slack_px if px is None else slack_px[px])) & (s_h > -slack) & (s_h < pipe.seg_len[i] + slack)
+            cand = np.flatnonzero(near) if px is None else px[near]
             if cand.size == 0:
                 continue
             dc = dflat[cand]

@@ -136,3 +136,31 @@ def test_the_pipe_pixels_known_at_render_are_the_segmentations_and_give_the_same
         assert a == sighting_from_segmentation(1.0, frame.segmentation, frame.depth, frame.K, 0.5)
         found += a is not None
     assert found >= 2
+
+
+def test_skipping_the_pixel_blocks_far_from_the_pipe_finds_the_very_same_hits() -> None:
+    """The blocks a pipe cannot be seen in are skipped; every pixel of the others is tested. Over
+    random poses (rolled, pitched, turned, the pipe anywhere in or out of the frame) the hits
+    must be those of testing every pixel."""
+    cam = camera(pipe_east=0.0, ripples=0.05)
+    pipe = cam.world.pipelines[0]
+    rng = np.random.default_rng(2)
+    hits = 0
+    for _ in range(60):
+        p = pose(altitude=float(rng.uniform(1.5, 6.0)), north=float(rng.uniform(-5, 5)), east=float(rng.uniform(-4, 4)),
+                 psi=float(rng.uniform(-np.pi, np.pi)), phi=float(rng.uniform(-0.3, 0.3)))
+        p.theta = float(rng.uniform(-0.3, 0.3))
+        c, r_ns = cam.pose_of(p)
+        d = cam._rays_c @ r_ns.T.astype(np.float32)
+        d0, gn, ge = cam._plane(c)
+        denom = d[..., 2] - np.float32(gn) * d[..., 0] - np.float32(ge) * d[..., 1]
+        assert (denom > 1e-6).all()
+        t = np.float32(d0 - c[2]) / denom
+        pn, pe = c[0] + (t * d[..., 0]).astype(np.float64), c[1] + (t * d[..., 1]).astype(np.float64)
+        every, blocks = cam._pipe_hits(pipe, c, d, pn, pe, False), cam._pipe_hits(pipe, c, d, pn, pe, True)
+        assert (every is None) == (blocks is None)
+        if every is not None and blocks is not None:
+            hits += 1
+            for a, b in zip(every, blocks, strict=True):
+                assert np.array_equal(a, b)
+    assert hits >= 15
