@@ -81,4 +81,4 @@ def normalise_tile(tile: NDArray[np.uint8]) -> NDArray[np.float32]:
     total = float(cum[-1])
     p50, p95 = (float(np.searchsorted(cum, q * total)) for q in (0.5, 0.95))
     lut = np.clip((np.arange(256, dtype=np.float32) - p50) / max(p95 - p50, 2.0), -3.0, 6.0).astype(np.float32)
-    return lut[a]
+    return lut.take(a)
