@@ -537,19 +537,23 @@ class MissionHarness:
 
 
 FLIGHT_ON_PIPE = 1.0  # m: over the last part of the pass the vehicle flies this close to the pipe (median)
+SEEN_OVER = 30.0  # m of a pass's last leg over which the camera must keep the pipe in view (``seen_from``)
 
 
 @dataclass(frozen=True)
 class ScriptedPass:
     """One scripted pass: a stored route of ``legs`` (metres, turns in degrees, right positive), the pipe
     ``offset`` m to the route's right (negative: left) and ``along`` m on along its first leg, and whether the
-    side-scan reports it. Over the last leg from ``on_from`` of it on the vehicle must fly on the pipe."""
+    side-scan reports it. Over the last leg from ``on_from`` of it on the vehicle must fly on the pipe, and
+    where ``seen_from`` is set, from that many metres into the last leg on, for SEEN_OVER m, keep the pipe
+    in the camera's view."""
 
     legs: tuple[tuple[float, float], ...]  # (length, turn before the leg)
     offset: float
     sonar: bool = True
     along: float = 0.0
     on_from: float = 0.6
+    seen_from: float | None = None
 
     def text(self) -> str:
         shape = " then ".join(f"{length:g} m" + (f" after a {turn:+g} deg bend" if turn else "")
@@ -565,8 +569,10 @@ INSPECTION_PASSES = (
     ScriptedPass(((100.0, 0.0), (120.0, 35.0)), -1.2),  # a bend the pass turns on its route
     ScriptedPass(((100.0, 0.0), (120.0, -60.0)), 1.4),  # sharper than TURNABOUT_TURN: flown past, then the next leg
     # The frame slipped 6 m along the leg before a 100-degree bend (an error the camera cannot see along it): the next
-    # leg lies 6 m across its stored line, and from its first 30 m on the leaf must fly it on the pipe.
-    ScriptedPass(((100.0, 0.0), (120.0, 100.0)), 1.0, along=6.0, on_from=0.25),
+    # leg lies 6 m across its stored line. From its first 30 m on the leaf must fly it on the pipe, and from 10 m
+    # past the bend on keep the pipe in view: where the camera lost the pipe in the bend places the next leg
+    # (without that, restarts find the leg only 40-50 m on, which the first check alone lets pass).
+    ScriptedPass(((100.0, 0.0), (120.0, 100.0)), 1.0, along=6.0, on_from=0.25, seen_from=10.0),
     ScriptedPass(((200.0, 0.0),), 3.6, sonar=False),  # beyond the camera's view and no side-scan line: it must sweep
 )
 
@@ -851,6 +857,15 @@ def _inspection_flight(leaf: InspectSegments, ctx: MissionContext, backend: Scri
         share = f"the last {100.0 * (1.0 - spec.on_from):.0f} %"
         return (f"flown over a pipe {where}, it flew {share} of the route's last leg {off:.1f} m beside the pipe, "
                 f"but it must correct its route onto the pipe (within {FLIGHT_ON_PIPE:g} m)")
+    if spec.seen_from is not None:
+        start = route_length - last_leg + spec.seen_from
+        early = [off for a, off in flown if start <= a < start + SEEN_OVER]
+        off = max(early) if early else math.inf
+        if off > CAMERA_HALF_WIDTH:
+            return (f"flown over a pipe {where}, it flew up to {off:.1f} m beside the pipe {spec.seen_from:g}-"
+                    f"{spec.seen_from + SEEN_OVER:g} m into the route's last leg, but it must keep the pipe in the "
+                    f"camera's view there (within {CAMERA_HALF_WIDTH:g} m): where the camera lost the pipe in the "
+                    "bend tells where the next leg starts")
     return None
 
 

@@ -168,6 +168,29 @@ def test_the_shipped_inspection_flies_onto_the_pipe_in_every_scripted_pass_and_t
     assert not harness.ctx.camera_on and leaf.status.name == "INVALID"
 
 
+@pytest.mark.parametrize("slip", ["none", "reversed"])
+def test_a_leg_past_a_sharp_bend_started_without_the_slip_along_the_last_leg_fails_its_scripted_pass(
+        monkeypatch: pytest.MonkeyPatch, slip: str) -> None:
+    """Past a 100-degree bend the frame's slip along the last leg moves the next leg across: with the slip left
+    out or turned the wrong way, restarts still find the leg 40-50 m on (the last-leg median passes), but the
+    camera loses the pipe 10-40 m into it, and the check says so."""
+    from pipeinspect.mission.behaviours import actions
+
+    real = actions._slip_past_bend
+
+    def wrong(*args: object, **kw: object) -> object:
+        along = real(*args, **kw)  # type: ignore[arg-type]
+        if along is None:
+            return None
+        return (0.0, along[1]) if slip == "none" else (-along[0], along[1])
+
+    monkeypatch.setattr(actions, "_slip_past_bend", wrong)
+    root, _, harness = conformance_subject()
+    leaf = next(n for n in root.iterate() if isinstance(n, actions.InspectSegments))
+    problems = harness.flight_problems(leaf)
+    assert problems and "10-40 m into the route's last leg" in problems[0], problems
+
+
 def test_the_shipped_survey_resumes_where_it_was_and_covers_the_area_in_its_scripted_flight() -> None:
     """The scripted survey (interrupted twice, nothing found): the shipped leaf comes back on the row it was flying
     and, its rows 70 m apart against a ~49 m ground range, flies the infill pass half a row across before it ends."""
