@@ -18,7 +18,7 @@ from pipeinspect.geo import LocalFrame
 from pipeinspect.perception.detector import Detector
 from pipeinspect.perception.georef import SIDES, Georeferencer, PipeDetection, WaterfallMeta
 from pipeinspect.perception.history import StateHistory
-from pipeinspect.perception.tiles import make_tile
+from pipeinspect.perception.tiles import make_tile, tile_rows
 from pipeinspect.sensors.sidescan import Ping
 
 
@@ -42,6 +42,11 @@ class OnlineDetector:
         self._times = np.zeros(window_pings)
         self._count = 0  # pings received
         self._last_run = -(10**9)
+        # A window as tall as the tile: its tile is its pings' rows resampled across, each made once.
+        rows, cols = detector.input_size
+        self._tile_rows = ({side: np.zeros((window_pings, cols), np.uint8) for side in SIDES}
+                           if rows == window_pings else None)
+        self._rows_made = 0  # pings whose tile rows are made
 
     @property
     def pings_received(self) -> int:
@@ -72,7 +77,11 @@ class OnlineDetector:
         times = self._ordered(self._times, filled)
         meta = WaterfallMeta(times.tolist(), self.spec.range, self.spec.samples_per_side, self._count - filled)
         size = self.detector.input_size
-        tiles = [make_tile(self._ordered(self._rows[side], filled), size) for side in SIDES]
+        if self._tile_rows is not None and filled == self.window:
+            self._make_rows()
+            tiles = [self._ordered(self._tile_rows[side], filled) for side in SIDES]
+        else:
+            tiles = [make_tile(self._ordered(self._rows[side], filled), size) for side in SIDES]
         n = self.spec.samples_per_side
         m_per_row = self._m_per_row(times)
         out: list[PipeDetection] = []
@@ -83,6 +92,16 @@ class OnlineDetector:
                 out.append(self.georef.from_sample(wb.cx, wb.cy, side, meta, self.history, self.pipe_radius, b.score,
                                                    wb, m_per_row=m_per_row))
         return out
+
+    def _make_rows(self) -> None:
+        """The tile rows of the pings received since the last time (those still in the window)."""
+        assert self._tile_rows is not None
+        first = max(self._rows_made, self._count - self.window)
+        if first < self._count:
+            at = np.arange(first, self._count) % self.window
+            for side in SIDES:
+                self._tile_rows[side][at] = tile_rows(self._rows[side][at], self.detector.input_size[1])
+        self._rows_made = self._count
 
     def _m_per_row(self, times: np.ndarray) -> float | None:
         """Along-track metres per ping over the window, from the estimated track (None if it stood still)."""

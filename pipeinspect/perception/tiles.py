@@ -63,8 +63,18 @@ def make_tile(window: NDArray[np.generic], size: tuple[int, int] = (256, 256)) -
     """
     a = np.asarray(window)
     scale = 1.0 if a.dtype == np.uint8 else 255.0
-    out = area_resize(a, size[0], size[1]) * scale
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    return _grey(area_resize(a, size[0], size[1]) * scale)
+
+
+def tile_rows(pings: NDArray[np.float32], cols: int) -> NDArray[np.uint8]:
+    """Float pings (rows of 0…1 intensities) resampled across to ``cols``: the rows of
+    :func:`make_tile` for a window of as many pings as the tile has rows, the same numbers (an
+    online detector makes each ping's row once instead of once per window it falls in)."""
+    return _grey(_resample_axis(np.asarray(pings, dtype=np.float32), cols, 1) * 255.0)
+
+
+def _grey(a: NDArray[np.float32]) -> NDArray[np.uint8]:
+    return np.clip(np.rint(a), 0, 255).astype(np.uint8)
 
 
 def normalise_tile(tile: NDArray[np.uint8]) -> NDArray[np.float32]:

@@ -127,3 +127,31 @@ def test_oblique_streak_bearing_follows_the_metres_per_pixel() -> None:
     assert d.pipe_bearing == pytest.approx(expected, abs=0.02)
     p = next(d for d in dets if d.side == "port")  # port: the same streak leans the other way
     assert p.pipe_bearing == pytest.approx(math.pi - expected, abs=0.02)
+
+
+def test_a_window_as_tall_as_the_tile_makes_each_pings_row_once_and_the_same_tiles() -> None:
+    """With as many pings in the window as the tile has rows, each ping's tile row is made once
+    (not once per window it falls in); the tiles must be exactly those of resampling each window."""
+    from pipeinspect.perception.tiles import make_tile
+
+    rng = np.random.default_rng(4)
+    stub = StubDetector()
+    hist = StateHistory(1000)
+    online = OnlineDetector(stub, SPEC, LocalFrame(41.18, -8.7), hist, window_pings=64, stride_pings=7)
+    assert online._tile_rows is not None
+    pings = []
+    for k in range(300):
+        est = VehicleState(t=0.1 * k, north=0.15 * k, east=0.0, altitude=6.0, psi=0.0)
+        port, star = rng.random(N, dtype=np.float32), rng.random(N, dtype=np.float32) ** 3
+        pings.append((port, star))
+        hist.add(est)
+        online.add_ping(Ping(est.t, port, star, SPEC.range, N, est, est))
+        if rng.random() < 0.3 or k == 63:  # polled at irregular times, as a mission's blocks arrive
+            before = len(stub.calls)
+            online.poll()
+            if len(stub.calls) > before:
+                window = pings[max(0, k + 1 - 64): k + 1]
+                for side, tile in enumerate(stub.calls[-1]):
+                    want = make_tile(np.stack([p[side] for p in window]), (64, 64))
+                    assert np.array_equal(tile, want), (k, side)
+    assert len(stub.calls) > 20
