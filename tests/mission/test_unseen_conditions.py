@@ -191,6 +191,7 @@ def test_drift_with_popups_keeps_the_inspection_over_the_pipe(tmp_path: Path) ->
     assert m["track_rms_m"] is not None and m["track_rms_m"] <= 1.5, m["track_rms_m"]
 
 
+@pytest.mark.slow  # a whole mission at 3 % drift (beyond the 0.1-1 % asked for): 7-10 s
 def test_at_three_percent_drift_the_tracking_ends_and_the_vehicle_surfaces(tmp_path: Path) -> None:
     """The suite's 70° bend with an INS drifting 3 % of the distance (no DVL). Each search at the
     pipe's end lasted long enough for the frame to drift past the end's stored position, so the

@@ -39,7 +39,8 @@ def test_each_kind_of_edit_is_made_once_and_only_the_node_changes() -> None:
     assert not any("Docstring" in m.what for m in source_mutants(SOURCE))
 
 
-@pytest.mark.parametrize("module", LEAVES, ids=lambda p: p.name)
+@pytest.mark.parametrize("module", [pytest.param(m, marks=pytest.mark.slow) if m.name == "actions.py" else m for m in LEAVES],
+                         ids=lambda p: p.name)  # actions.py's 1,500 mutants: 7-9 s
 def test_every_mutant_of_the_leaves_code_is_valid_python(module: Path) -> None:
     """Each replacement parses on its own; the whole file, mutated, for every 20th (a parse of actions.py is ~20 ms)."""
     source = module.read_text()
