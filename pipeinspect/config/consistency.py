@@ -107,4 +107,14 @@ def mission_problems(s: Scenario) -> list[str]:
         line = LineString([(e, n) for n, e in pipeline_points(p, s.origin.lat, s.origin.lon)])
         if not line.intersects(area):
             out.append(f"pipelines[{i}]: lies entirely outside survey_area, so the survey can never find it")
+    # Flown at the inspection altitude the camera must see at least the crown of a pipe lying on the seabed
+    # straight below it (turbid water: a 4 m inspection in 3 m of visibility imaged nothing, and ended partial).
+    cam, alt = s.sensors.camera, s.mission.inspection_altitude
+    crown = max(p.diameter for p in s.pipelines)
+    if alt - cam.mount_down_m - crown > cam.visibility_m:
+        out.append(f"mission.inspection_altitude: {alt:g} m puts the camera {alt - cam.mount_down_m:.2f} m above the "
+                   f"seabed and {alt - cam.mount_down_m - crown:.2f} m above the crown of the largest pipe, farther than "
+                   f"sensors.camera.visibility_m ({cam.visibility_m:g} m): the inspection would image nothing; expected "
+                   f"an inspection_altitude of at most {cam.visibility_m + cam.mount_down_m + crown:.2f} m (lower, to "
+                   "image the seabed beside the pipe too), or the visibility the water has")
     return out

@@ -218,3 +218,15 @@ def test_arbitrary_yaml_text_parses_or_is_refused(text: str) -> None:
         scenario_from_dict(data, "fuzz.yaml")
     except ConfigError:
         pass
+
+
+def test_an_inspection_flown_beyond_the_cameras_visibility_is_refused_saying_how_low_to_fly() -> None:
+    """In 3 m of visibility the default's 4 m inspection altitude puts the camera 3.3 m above the
+    pipe's crown: the pass imaged nothing and the run ended partial. Refused before it flies; a
+    3.5 m inspection altitude, the crown 2.8 m below the camera, is accepted."""
+    murky = mutate("sensors.camera.visibility_m", 3.0)
+    msg = refused(murky, "mission.inspection_altitude")
+    assert "sensors.camera.visibility_m (3 m)" in msg and "at most 3.68 m" in msg, msg
+    murky["mission"]["inspection_altitude"] = 3.5
+    scenario_from_dict(murky, "s.yaml", mission=True)
+    scenario_from_dict(mutate("sensors.camera.visibility_m", 3.0), "s.yaml")  # a scenario, not a mission: no camera pass
