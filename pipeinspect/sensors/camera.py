@@ -388,13 +388,23 @@ class DownwardCamera:
             if cand.size == 0:
                 continue
             dc = dflat[cand]
-            z0, z1 = bathy.depth_at(p0[0], p0[1]), bathy.depth_at(p1[0], p1[1])
+            # The pipe lies on the seabed: on a planar one its axis is the segment's chord; on any
+            # other (a grid) the chord can lie metres above or below the seabed between the
+            # segment's ends, so the axis is the chord of the seabed over the stretch in view.
+            if bathy.planar:
+                s0, s1, q0, q1 = 0.0, float(pipe.seg_len[i]), p0, p1
+            else:
+                s_near = s_h[near]
+                s0 = max(float(s_near.min()) - slack, 0.0)
+                s1 = min(float(s_near.max()) + slack, float(pipe.seg_len[i]))
+                q0, q1 = p0 + s0 * sd, p0 + s1 * sd
+            z0, z1 = bathy.depth_at(q0[0], q0[1]), bathy.depth_at(q1[0], q1[1])
             best_t = np.full(cand.size, np.inf)
             best_a = np.zeros(cand.size)
             for lvl in levels:
                 zc = rho * (1.0 - 2.0 * lvl)  # axis height above the seabed
-                a0 = np.array([p0[0], p0[1], z0 - zc])
-                axis = np.array([p1[0], p1[1], z1 - zc]) - a0
+                a0 = np.array([q0[0], q0[1], z0 - zc])
+                axis = np.array([q1[0], q1[1], z1 - zc]) - a0
                 length = float(np.linalg.norm(axis))
                 ax = (axis / length).astype(np.float32)
                 wv = (c - a0).astype(np.float32)
@@ -409,7 +419,7 @@ class DownwardCamera:
                 ok = (disc > 0.0) & (qa > 1e-12)
                 tt = (-qb - np.sqrt(np.where(ok, disc, 0.0))) / np.where(ok, 2.0 * qa, 1.0)
                 s = wa + tt * dd
-                along = pipe.cum[i] + s * (pipe.seg_len[i] / length)
+                along = pipe.cum[i] + s0 + s * ((s1 - s0) / length)
                 good = ok & (tt > 0.0) & (s >= 0.0) & (s <= length)
                 if not good.any():
                     continue
@@ -419,9 +429,9 @@ class DownwardCamera:
                 best_a = np.where(better, along, best_a)
             for a_cap, lvl in _caps(pipe, i):
                 zc = rho * (1.0 - 2.0 * lvl)
-                sd3 = np.array([p1[0] - p0[0], p1[1] - p0[1], z1 - z0])
-                frac = (a_cap - pipe.cum[i]) / pipe.seg_len[i]
-                centre = np.array([p0[0], p0[1], z0 - zc]) + frac * sd3
+                sd3 = np.array([q1[0] - q0[0], q1[1] - q0[1], z1 - z0])
+                frac = (a_cap - pipe.cum[i] - s0) / (s1 - s0)
+                centre = np.array([q0[0], q0[1], z0 - zc]) + frac * sd3
                 if math.hypot(centre[0] - c[0], centre[1] - c[1]) > reach:
                     continue
                 ax = sd3 / np.linalg.norm(sd3)

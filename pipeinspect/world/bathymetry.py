@@ -34,6 +34,12 @@ class Bathymetry:
             self._east: list[float] = self._grid.grid[1].tolist()
             self._depths: list[list[float]] = np.asarray(self._grid.values, dtype=float).tolist()
 
+    @property
+    def planar(self) -> bool:
+        """Depth is linear in north and east (constant or a slope): along a straight line it is the
+        chord between the line's ends."""
+        return self._grid is None
+
     def depth(self, north: ArrayLike, east: ArrayLike) -> NDArray[np.float64]:
         n = np.asarray(north, dtype=float)
         e = np.asarray(east, dtype=float)

@@ -164,3 +164,30 @@ def test_skipping_the_pixel_blocks_far_from_the_pipe_finds_the_very_same_hits() 
             for a, b in zip(every, blocks, strict=True):
                 assert np.array_equal(a, b)
     assert hits >= 15
+
+
+def test_on_a_grid_seabed_the_pipe_is_seen_where_its_segments_chord_runs_metres_off_the_seabed() -> None:
+    """grid_canyon's pipe crosses a canyon on two 320-335 m segments; their chords run up to 5 m
+    above and below the seabed. The pipe lies on the seabed: flown 3 m over it, the camera sees it
+    there as everywhere (it used to render it buried or floating, and a whole inspection with
+    images imaged 0.33 of it)."""
+    from pipeinspect.config import load_scenario
+    from pipeinspect.vehicle.state import VehicleState
+
+    path = Path(__file__).resolve().parents[2] / "scenarios" / "suite" / "grid_canyon.yaml"
+    sc = load_scenario(path)
+    world = World(sc, path.parent)
+    assert not world.bathymetry.planar
+    cam = DownwardCamera(world, sc.sensors.camera, SeabedTexture(sc.seabed, sc.seabed.texture_seed))
+    pipe, bathy = world.pipelines[0], world.bathymetry
+    off_chord = 0
+    for along in np.arange(20.0, pipe.length - 20.0, 25.0):
+        i = min(int(np.searchsorted(pipe.cum, along, side="right")) - 1, len(pipe.seg_len) - 1)
+        n, e, psi = pipe.point_at(float(along))
+        frac = (along - pipe.cum[i]) / pipe.seg_len[i]
+        chord = (1 - frac) * bathy.depth_at(*pipe.points[i]) + frac * bathy.depth_at(*pipe.points[i + 1])
+        off_chord += abs(chord - bathy.depth_at(n, e)) > 1.0
+        pose = VehicleState(t=0.0, north=n, east=e, depth=bathy.depth_at(n, e) - 3.0, psi=psi)
+        frame = cam.render(pose)
+        assert len(frame.pipe_pixels[0]) > 500 and pipe.name in frame.pipe_along, along
+    assert off_chord >= 8
