@@ -69,6 +69,7 @@ class EvaluateOptions:
     keep: str = "failed"
     progress: bool = True
     detector_model: Path | None = None  # perception "detector": the ONNX file (None: the packaged default)
+    images: bool = False  # render the camera in every run (full fidelity), as a plain ``pipeinspect run`` does
 
 
 @dataclass(frozen=True)
@@ -182,7 +183,7 @@ class Evaluation:
     def _digest(self) -> str:
         blob = json.dumps({"scenarios": {e.stem: e.text for e in self.entries}, "perception": self.opts.perception,
                            "max_time": self.opts.max_time, "seeds": self.opts.seeds, "baseline": self.opts.baseline,
-                           **self._model_key()}, sort_keys=True)
+                           **self._model_key(), **self._images_key()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def _model_key(self) -> dict[str, Any]:
@@ -193,11 +194,15 @@ class Evaluation:
 
         return {"detector_model": model_identity(self.opts.detector_model)}
 
+    def _images_key(self) -> dict[str, Any]:
+        """With camera images it is another evaluation; without, digests made before ``--images`` stay valid."""
+        return {"images": True} if self.opts.images else {}
+
     def _claim_folder(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / "evaluation.json"
         meta = {"suite": str(self.opts.suite.resolve()), "digest": self._digest(), "perception": self.opts.perception,
-                "seeds": self.opts.seeds, "max_time": self.opts.max_time, **self._model_key(),
+                "seeds": self.opts.seeds, "max_time": self.opts.max_time, **self._model_key(), **self._images_key(),
                 "tasks": [{"index": k.index, "scenario": k.stem, "plan": k.plan, "seed": k.seed} for k in self.keys]}
         if path.exists():
             old = read_state(path, "evaluation")
@@ -212,7 +217,8 @@ class Evaluation:
                        perception=self.opts.perception, timeout_s=self.opts.run_timeout_s,
                        imaged_threshold=Goals().imaged_fraction, keep=self.opts.keep, plan=key.plan,
                        max_time=self.opts.max_time,
-                       detector_model=str(self.opts.detector_model) if self.opts.detector_model else None)
+                       detector_model=str(self.opts.detector_model) if self.opts.detector_model else None,
+                       images=self.opts.images)
 
     def _tasks(self, todo: list[TaskKey]) -> Iterator[RunTask]:
         for key in todo:
@@ -260,6 +266,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address ('auto' = this node's cluster)")
     p.add_argument("--max-time", type=float, default=None, help="simulated-time limit per run (s)")
     p.add_argument("--no-baseline", action="store_true", help="skip the predefined-plan runs")
+    p.add_argument("--images", action="store_true",
+                   help="render the camera in every run, its sightings from the images (full fidelity, as a plain "
+                        "`pipeinspect run`; ~2-4 ms per frame more); default: the camera's geometry only")
     p.add_argument("--run-timeout", type=float, default=1800.0, help="wall-clock limit per run (s)")
     p.add_argument("--keep", choices=["all", "failed", "none"], default="failed",
                    help="which runs keep their bulky files (trajectory, tree log)")
@@ -281,7 +290,8 @@ def _cli(args: argparse.Namespace) -> int:
                            engine=args.engine, workers=args.workers or os.cpu_count() or 1, address=args.address,
                            max_time=args.max_time, baseline=not args.no_baseline, run_timeout_s=args.run_timeout,
                            keep=args.keep, progress=not args.quiet,
-                           detector_model=Path(args.detector_model) if args.detector_model else None)
+                           detector_model=Path(args.detector_model) if args.detector_model else None,
+                           images=args.images)
     previous = signal.signal(signal.SIGTERM, _stop)
     try:
         s = run_evaluation(opts)

@@ -45,6 +45,7 @@ class RunTask:
     plan: str = "adaptive"  # or "predefined": the baseline plan, flown by the same run loop
     max_time: float | None = None  # simulated-time limit (s); None = the scenario's max_mission_time
     detector_model: str | None = None  # perception "detector": the ONNX file (None: the packaged default)
+    images: bool = False  # render the camera (its sightings from the segmentation, as a plain ``run`` does)
 
     @property
     def reproduce(self) -> str:
@@ -52,7 +53,7 @@ class RunTask:
             f" --max-time {self.max_time:g}" if self.max_time is not None else "") + (
             f" --model {self.detector_model}" if self.detector_model else "")
         return (f"pipeinspect run {self.run_dir}/scenario.yaml --seed {self.seed} --out {self.run_dir}/reproduce "
-                f"--perception {self.perception} --no-images --quiet{extra}")
+                f"--perception {self.perception}{'' if self.images else ' --no-images'} --quiet{extra}")
 
 
 def _alarm(_signum: int, _frame: Any) -> None:
@@ -86,7 +87,7 @@ def execute_run(task: RunTask) -> dict[str, Any]:
         if task.inject == "hang":
             while True:
                 time.sleep(0.05)
-        options = RunOptions(seed=task.seed, out=run_dir, perception=task.perception, images=False, progress=False,
+        options = RunOptions(seed=task.seed, out=run_dir, perception=task.perception, images=task.images, progress=False,
                              plots=False, plan=task.plan, max_time=task.max_time,
                              detector_model=Path(task.detector_model) if task.detector_model else None)
         mission = mission_run(scenario, options)

@@ -100,3 +100,36 @@ def test_a_damaged_evaluation_json_is_one_error_line_and_nothing_runs(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {out / 'evaluation.json'}: ") and "--out" in err[0], err
     assert not (out / "runs").exists()
+
+
+@pytest.mark.slow  # four short missions with the camera: ~10 s
+def test_evaluate_with_images_renders_the_camera_says_so_and_is_another_evaluation(
+        mini_suite: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--images`` flies every run with the camera rendered (the full-fidelity path a plain ``run``
+    takes, which ``--no-images`` evaluations never exercised: grid_canyon imaged 0.33 that way). The
+    runs' reproduce lines keep the images, and the folder is another evaluation than one without."""
+    from pipeinspect.campaign.worker import RunTask, execute_run
+    from pipeinspect.sensors.camera import DownwardCamera
+
+    out = tmp_path / "eval"
+    base = ["evaluate", str(mini_suite / "tiny.yaml"), "--seeds", "1", "--workers", "1", "--max-time", "3000",
+            "--no-baseline", "--out", str(out), "--quiet", "--keep", "all"]
+    assert main([*base, "--images"]) == 0
+    meta = json.loads((out / "evaluation.json").read_text())
+    assert meta["images"] is True
+    rows = read_results(out / "results.csv")
+    assert len(rows) == 1 and rows[0]["status"] == "ok" and "--no-images" not in rows[0]["reproduce"]
+    capsys.readouterr()
+    assert main(base) == 2  # the same folder without --images: refused, not mixed
+    assert "holds another evaluation" in capsys.readouterr().err
+    # In the run itself the camera renders frames with --images and never without.
+    rendered: list[float] = []
+    real = DownwardCamera.render
+    monkeypatch.setattr(DownwardCamera, "render", lambda self, pose: rendered.append(pose.t) or real(self, pose))
+    for images in (False, True):
+        task = RunTask(index=0, seed=1, scenario_yaml=(mini_suite / "tiny.yaml").read_text(),
+                       run_dir=str(tmp_path / f"run-{images}"), perception="oracle", timeout_s=600.0,
+                       imaged_threshold=0.98, keep="none", max_time=3000.0, images=images)
+        rendered.clear()
+        row = execute_run(task)
+        assert row["status"] == "ok" and (len(rendered) > 50) == images, (images, len(rendered))
