@@ -34,9 +34,8 @@ from pipeinspect.world.texture import (
     LABEL_ROCK,
     SeabedSample,
     SeabedTexture,
+    cell_hash,
     hash_unit,
-    lattice_hash,
-    lattice_table,
     value_noise,
 )
 from pipeinspect.world.world import World
@@ -96,32 +95,23 @@ class CameraFrame:
     pose: VehicleState
     pipe_along: dict[str, NDArray[np.float64]]
     pipe_pixels: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float32]]  # (row, col, depth) labelled pipe
-    surface: Callable[[], tuple[NDArray[np.uint8], NDArray[np.float32]]] = field(repr=False, compare=False)
-    shade: Callable[[], NDArray[np.uint8]] = field(repr=False, compare=False)
-    _surface: tuple[NDArray[np.uint8], NDArray[np.float32]] | None = field(default=None, repr=False, compare=False)
-    _rgb: NDArray[np.uint8] | None = field(default=None, repr=False, compare=False)
+    surface: Callable[[], tuple[NDArray[np.uint8], NDArray[np.float32]]] = field(repr=False, compare=False)  # cached
+    shade: Callable[[], NDArray[np.uint8]] = field(repr=False, compare=False)  # cached
 
     @property
     def segmentation(self) -> NDArray[np.uint8]:
         """(H, W) uint8 labels (:data:`LABELS`)."""
-        return self._pixels()[0]
+        return self.surface()[0]
 
     @property
     def depth(self) -> NDArray[np.float32]:
         """(H, W) float32 planar depth (m, along the optical axis)."""
-        return self._pixels()[1]
+        return self.surface()[1]
 
     @property
     def rgb(self) -> NDArray[np.uint8]:
         """(H, W, 3) uint8 colour image."""
-        if self._rgb is None:
-            self._rgb = self.shade()
-        return self._rgb
-
-    def _pixels(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
-        if self._surface is None:
-            self._surface = self.surface()
-        return self._surface
+        return self.shade()
 
 
 class DownwardCamera:
@@ -251,16 +241,18 @@ class DownwardCamera:
             label, full, _, _ = surface_and_texture()
             return label, full
 
+        @functools.cache
         def shade() -> NDArray[np.uint8]:
             _, full, rng_m, tex = surface_and_texture()
-            albedo = self._albedo(tex.reflectivity, pn, pe, tex.label == LABEL_ROCK, [(i, a) for i, a, _ in pipe_pixels])
+            albedo = self._albedo(tex.reflectivity, pn, pe, tex.label == LABEL_ROCK, pipe_pixels)
             return self._shade(full, rng_m, albedo, d0, noise)
 
         return CameraFrame(pose.t, self.K.copy(), self.T_BS.copy(), pose.copy(), pipe_along,
                            (pix // w, pix % w, depth[pix]), surface, shade)
 
     def _albedo(self, refl: NDArray[np.float32], pn: NDArray[np.float64], pe: NDArray[np.float64],
-                rock: NDArray[np.bool_], pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64]]]) -> NDArray[np.float32]:
+                rock: NDArray[np.bool_],
+                pipe_pixels: list[tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float32]]]) -> NDArray[np.float32]:
         """Per-pixel colour before lighting: sediment, mottled rocks, the pipes' coating and growth."""
         albedo = self._seabed_albedo(refl, pn, pe)
         if rock.any():
@@ -268,7 +260,7 @@ class DownwardCamera:
             mottle = value_noise(rn, re, 0.12, self.texture.seed ^ 0x70CC) + np.float32(0.5) * value_noise(
                 rn, re, 0.035, self.texture.seed ^ 0x0C07)
             albedo[rock] = _ROCK * (np.float32(0.95) + np.float32(0.3) * mottle)[:, None]
-        for idx, along in pipe_pixels:
+        for idx, along, _ in pipe_pixels:  # (flat index, along, depth)
             growth = self._growth(along)
             albedo.reshape(-1, 3)[idx] = _PIPE * (1.0 - growth[:, None]) + _GROWTH * growth[:, None]
         return albedo
@@ -277,13 +269,8 @@ class DownwardCamera:
         """Sediment colour from the reflectivity patches, with hashed grain detail (world-fixed)."""
         s = np.clip((refl - 0.64) / (1.57 - 0.64), 0.0, 1.0)[..., None]
         base = _MUD + (_SAND - _MUD) * s
-        iu, iv = np.floor(pn * (1.0 / _GRAIN)).astype(np.int64), np.floor(pe * (1.0 / _GRAIN)).astype(np.int64)
-        table = lattice_table(iu, iv, 0)
-        if table is None:
-            g = hash_unit(lattice_hash(iu, iv, self.texture.seed ^ 0x51AB))
-        else:
-            cell_u, cell_v, _, at = table
-            g = hash_unit(lattice_hash(cell_u, cell_v, self.texture.seed ^ 0x51AB)).take(at)
+        g = hash_unit(cell_hash(np.floor(pn * (1.0 / _GRAIN)).astype(np.int64), np.floor(pe * (1.0 / _GRAIN)).astype(np.int64),
+                                self.texture.seed ^ 0x51AB))
         detail = np.float32(0.8) + np.float32(0.4) * g
         return (base * detail[..., None]).astype(np.float32)
 
@@ -380,10 +367,11 @@ class DownwardCamera:
             px = self._near_blocks(fn, fe, p0, sd, float(pipe.seg_len[i]), rho, pipe.diameter, slack) if all_valid else None
             if px is not None and px.size == 0:
                 continue
-            rel_n, rel_e = (fn - p0[0], fe - p0[1]) if px is None else (fn[px] - p0[0], fe[px] - p0[1])
+            tested: slice | NDArray[np.intp] = slice(None) if px is None else px
+            rel_n, rel_e = fn[tested] - p0[0], fe[tested] - p0[1]
             perp = np.abs(rel_n * sd[1] - rel_e * sd[0])
             s_h = rel_n * sd[0] + rel_e * sd[1]
-            near = (perp < (slack_px if px is None else slack_px[px])) & (s_h > -slack) & (s_h < pipe.seg_len[i] + slack)
+            near = (perp < slack_px[tested]) & (s_h > -slack) & (s_h < pipe.seg_len[i] + slack)
             cand = np.flatnonzero(near) if px is None else px[near]
             if cand.size == 0:
                 continue

@@ -77,6 +77,15 @@ def lattice_table(iu: NDArray[np.int64], iv: NDArray[np.int64], pad: int) -> tup
     return cu, cv, nv, ((iu - u0) * nv + (iv - v0)).astype(np.intp)
 
 
+def cell_hash(iu: NDArray[np.int64], iv: NDArray[np.int64], salt: int) -> NDArray[np.uint32]:
+    """:func:`lattice_hash` of each point's cell, hashing each cell once where the points pack into few."""
+    table = lattice_table(iu, iv, 0)
+    if table is None:
+        return lattice_hash(iu, iv, salt)
+    cu, cv, _, at = table
+    return lattice_hash(cu, cv, salt).take(at)
+
+
 def value_noise(x: F64, y: F64, scale: float, salt: int) -> F32:
     """Smooth value noise in [-1, 1] with feature size ``scale`` metres, continuous everywhere."""
     u = x * (1.0 / scale)
@@ -244,31 +253,19 @@ class SeabedTexture:
         fv = np.floor(e * (1.0 / _ROCK_CELL))
         iu = fu.astype(np.int64)
         iv = fv.astype(np.int64)
-        table = lattice_table(iu, iv, 0)
-        if table is None:
-            cell_u, cell_v, at = iu, iv, None
-        else:  # each cell's rock drawn once, gathered for its points
-            cell_u, cell_v, _, at = table
-        present = hash_unit(lattice_hash(cell_u, cell_v, self._salts[3])) < np.float32(self.rock_prob)
-        if at is not None:
-            present = present.take(at)
+        present = hash_unit(cell_hash(iu, iv, self._salts[3])) < np.float32(self.rock_prob)
         height = np.full(n.shape, -np.inf, np.float32)
         inside = np.zeros(n.shape, bool)
         idx = np.nonzero(present)
         if idx[0].size == 0:
             return height, inside
-        fu, fv = fu[idx], fv[idx]
-        if at is None:
-            cell_u, cell_v = iu[idx], iv[idx]
-        h2 = lattice_hash(cell_u, cell_v, self._salts[4])
+        iu, iv, fu, fv = iu[idx], iv[idx], fu[idx], fv[idx]
+        h2 = cell_hash(iu, iv, self._salts[4])
         radius = np.float32(_ROCK_R_MIN) + np.float32(_ROCK_R_MAX - _ROCK_R_MIN) * hash_unit(h2) ** 2
         free = np.float32(_ROCK_CELL - 2.0 * _ROCK_R_MAX)
-        cu = np.float32(_ROCK_R_MAX) + free * hash_unit(lattice_hash(cell_u, cell_v, self._salts[5]))
-        cv = np.float32(_ROCK_R_MAX) + free * hash_unit(lattice_hash(cell_u, cell_v, self._salts[6]))
+        cu = np.float32(_ROCK_R_MAX) + free * hash_unit(cell_hash(iu, iv, self._salts[5]))
+        cv = np.float32(_ROCK_R_MAX) + free * hash_unit(cell_hash(iu, iv, self._salts[6]))
         ph = np.float32(2.0 * math.pi) * hash_unit(h2 ^ np.uint32(0x9E3779B9))
-        if at is not None:
-            cell = at[idx]
-            radius, cu, cv, ph = radius.take(cell), cu.take(cell), cv.take(cell), ph.take(cell)
         du = (n[idx] - fu * _ROCK_CELL).astype(np.float32) - cu
         dv = (e[idx] - fv * _ROCK_CELL).astype(np.float32) - cv
         d2 = (du * du + dv * dv) / (radius * radius)
